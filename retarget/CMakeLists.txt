@@ -1,0 +1,8 @@
+# Skeletons, kinematics, rotation solving, BVH and Assimp I/O. No torch here.
+add_library(umf_retarget
+  src/skeleton.cpp
+  src/kinematics.cpp
+)
+target_include_directories(umf_retarget PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(umf_retarget PUBLIC glm::glm PRIVATE assimp::assimp)
+target_compile_definitions(umf_retarget PUBLIC GLM_ENABLE_EXPERIMENTAL)

@@ -1,0 +1,6 @@
+# The `umf` command line: a thin shell over the libraries.
+add_executable(umf
+  main.cpp
+  cmd_data.cpp
+)
+target_link_libraries(umf PRIVATE umf_core umf_retarget CLI11::CLI11)

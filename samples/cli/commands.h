@@ -1,0 +1,25 @@
+// Registration of the CLI's subcommands; one file per command group.
+#pragma once
+
+namespace CLI {
+class App;
+}
+
+namespace umf::cli {
+
+// Exit codes shared by all commands.
+constexpr int kExitOk = 0;
+constexpr int kExitUsage = 2;       // bad arguments
+constexpr int kExitDataError = 3;   // unreadable or malformed input file
+constexpr int kExitFailed = 4;      // the work itself failed (e.g. checks did not pass)
+
+// `umf data ...`: creates the group and the commands below inside it.
+void add_data_commands(CLI::App& app);
+// `umf data synth --out DIR --seed S ...` (cmd_data_synth.cpp)
+void add_data_synth_command(CLI::App& data);
+// `umf data check DIR` (cmd_data_check.cpp)
+void add_data_check_command(CLI::App& data);
+// `umf data bvh ...`: clips to BVH files (cmd_data_bvh.cpp)
+void add_data_bvh_command(CLI::App& data);
+
+}  // namespace umf::cli

@@ -1,0 +1,30 @@
+// umf: text-to-motion for N people. Each subcommand is a thin shell over the
+// core and retarget libraries; see `umf --help`.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "commands.h"
+#include "umf/core/error.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"umf - Unified Motion Flow: text to motion for N people"};
+  app.require_subcommand(1);
+  umf::cli::add_data_commands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // Also carries the exit codes commands return through CLI::RuntimeError.
+    return app.exit(e);
+  } catch (const umf::DataError& e) {
+    std::cerr << "umf: error: " << e.what() << "\n";
+    return umf::cli::kExitDataError;
+  } catch (const umf::InvalidArgument& e) {
+    std::cerr << "umf: error: " << e.what() << "\n";
+    return umf::cli::kExitUsage;
+  } catch (const std::exception& e) {
+    std::cerr << "umf: error: " << e.what() << "\n";
+    return umf::cli::kExitFailed;
+  }
+  return umf::cli::kExitOk;
+}

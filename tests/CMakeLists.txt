@@ -12,3 +12,4 @@ function(umf_test name)
 endfunction()
 
 umf_test(test_representation)
+umf_test(test_physics_check)

@@ -2,5 +2,6 @@
 add_executable(umf
   main.cpp
   cmd_data.cpp
+  cmd_data_check.cpp
 )
 target_link_libraries(umf PRIVATE umf_core umf_retarget CLI11::CLI11)

@@ -13,3 +13,4 @@ endfunction()
 
 umf_test(test_representation)
 umf_test(test_physics_check)
+umf_test(test_wordnet)

@@ -2,7 +2,9 @@
 add_library(umf_retarget
   src/skeleton.cpp
   src/kinematics.cpp
+  src/atomic_file.cpp
+  src/scene.cpp
 )
 target_include_directories(umf_retarget PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(umf_retarget PUBLIC glm::glm PRIVATE assimp::assimp)
+target_link_libraries(umf_retarget PUBLIC glm::glm nlohmann_json::nlohmann_json PRIVATE assimp::assimp)
 target_compile_definitions(umf_retarget PUBLIC GLM_ENABLE_EXPERIMENTAL)

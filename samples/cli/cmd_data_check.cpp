@@ -9,6 +9,7 @@
 
 #include "commands.h"
 #include "umf/core/datasets.h"
+#include "umf/core/error.h"
 #include "umf/core/npy.h"
 #include "umf/core/physics_check.h"
 

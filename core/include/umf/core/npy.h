@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "umf/atomic_file.h"
+
 namespace umf {
 
 // A dense C-order float array with its shape.
@@ -30,7 +32,5 @@ FloatArray read_npy(const std::string& path);
 // renames it, so a failure leaves no partial file.
 void write_npy(const std::string& path, const FloatArray& array);
 
-// Writes bytes to path atomically (temp file in the same folder, then rename).
-void write_file_atomic(const std::string& path, const std::string& bytes);
 
 }  // namespace umf

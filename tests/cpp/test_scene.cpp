@@ -1,0 +1,103 @@
+// The Scene JSON format: round trip, determinism, and the documented errors.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <glm/gtx/quaternion.hpp>
+
+#include "umf/error.h"
+#include "umf/retarget/scene.h"
+
+using namespace umf;
+
+namespace {
+
+Scene two_agent_scene(int frames) {
+  Scene s;
+  s.fps = 30.0f;
+  s.prompt = "two people shake hands";
+  s.seed = 42;
+  s.model = "test";
+  s.unknown_words = {"zorbing"};
+  auto rest = smpl_reference_skeleton().rest_positions();
+  for (int a = 0; a < 2; ++a) {
+    AgentMotion agent;
+    agent.joints.fps = 30.0f;
+    for (int t = 0; t < frames; ++t) {
+      auto p = rest;
+      for (auto& q : p) q += glm::vec3(0.8f * a, 0.0f, 0.01f * t);
+      agent.joints.frames.push_back(p);
+      agent.contacts.push_back({1, 1, 0, t % 2 ? 1.0f : 0.0f});
+      JointRotations r{};
+      for (int j = 0; j < kNumJoints; ++j) r[j] = glm::angleAxis(0.01f * t + 0.1f * j, glm::vec3(0, 1, 0));
+      agent.rotations.push_back(r);
+    }
+    s.agents.push_back(agent);
+  }
+  return s;
+}
+
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("umf_test_scene_" + name)).string();
+}
+
+}  // namespace
+
+TEST(SceneJson, RoundTripKeepsMotionAndProvenance) {
+  Scene s = two_agent_scene(12);
+  std::string path = temp_path("roundtrip.json");
+  write_scene_json(path, s);
+  Scene back = read_scene_json(path);
+  ASSERT_EQ(back.agents.size(), 2u);
+  EXPECT_EQ(back.num_frames(), 12);
+  EXPECT_EQ(back.prompt, s.prompt);
+  EXPECT_EQ(back.seed, 42u);
+  EXPECT_EQ(back.unknown_words, s.unknown_words);
+  for (int a = 0; a < 2; ++a)
+    for (int t = 0; t < 12; ++t) {
+      for (int j = 0; j < kNumJoints; ++j) {
+        EXPECT_LT(glm::length(back.agents[a].joints.frames[t][j] - s.agents[a].joints.frames[t][j]), 1e-5f);
+        EXPECT_GT(std::abs(glm::dot(back.agents[a].rotations[t][j], s.agents[a].rotations[t][j])), 1 - 1e-5f);
+      }
+      EXPECT_EQ(back.agents[a].contacts[t], s.agents[a].contacts[t]);
+    }
+  EXPECT_EQ(scene_to_json(s), scene_to_json(s)) << "same scene, same bytes";
+  std::filesystem::remove(path);
+}
+
+TEST(SceneJson, BadScenesNameTheProblem) {
+  auto expect_error = [](const std::string& text, const std::string& needle) {
+    try {
+      scene_from_json(text, "bad.json");
+      ADD_FAILURE() << "no error for: " << needle;
+    } catch (const DataError& e) {
+      std::string what = e.what();
+      EXPECT_NE(what.find("bad.json"), std::string::npos) << what;
+      EXPECT_NE(what.find(needle), std::string::npos) << what;
+    }
+  };
+  expect_error("{not json", "not valid JSON");
+  expect_error("{\"format\": \"other\"}", "not a umf-scene file");
+  std::string good = scene_to_json(two_agent_scene(3));
+  std::string nan_scene = good;
+  nan_scene.replace(nan_scene.find("\"positions\":[[[") + 15, 1, "NaN,");
+  expect_error(nan_scene, "not valid JSON");
+  Scene s = two_agent_scene(3);
+  s.agents[1].joints.frames.pop_back();
+  EXPECT_THROW(scene_to_json(s), DataError);
+  s = two_agent_scene(3);
+  s.agents[0].joints.frames[1][5].y = std::nanf("");
+  try {
+    scene_to_json(s);
+    FAIL();
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("non-finite position at frame 1, joint right_knee"), std::string::npos);
+  }
+}
+
+TEST(SceneJson, UnwritablePathLeavesNothing) {
+  Scene s = two_agent_scene(2);
+  EXPECT_THROW(write_scene_json("/nonexistent-folder/x.json", s), DataError);
+  EXPECT_FALSE(std::filesystem::exists("/nonexistent-folder/x.json"));
+}

@@ -9,6 +9,32 @@ add_library(umf_core
   src/caption_tags.cpp
   src/physics_check.cpp
   src/wordnet.cpp
+  src/choreography/pose_controllers.cpp src/choreography/root_motion.cpp src/choreography/gait.cpp src/choreography/single_actions.cpp src/choreography/captions.cpp src/choreography/single_clips.cpp src/choreography/pair_interactions.cpp src/choreography/group_scenes.cpp src/choreography/corpus_writer.cpp
 )
 target_include_directories(umf_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(umf_core PUBLIC umf_retarget nlohmann_json::nlohmann_json Threads::Threads)
+
+# The model (libtorch): text encoder, motion VAE, pyramid, P-Flow, S-Flow,
+# samplers, model files. Only these translation units include torch.
+find_package(Torch REQUIRED)
+# Torch's imported targets are directory-scoped; tests and programs link umf_model too.
+foreach(t torch torch_cpu torch_library torch_cpu_library c10)
+  if(TARGET ${t})
+    set_target_properties(${t} PROPERTIES IMPORTED_GLOBAL TRUE)
+  endif()
+endforeach()
+add_library(umf_model
+  src/model/model_config.cpp
+  src/model/vocabulary.cpp
+  src/model/transformer.cpp
+  src/model/text_encoder.cpp
+  src/model/samplers.cpp
+  src/model/pyramid_schedule.cpp
+  src/model/motion_vae.cpp
+  src/model/flow_denoiser.cpp
+  src/model/pflow.cpp
+  src/model/sflow.cpp
+  src/model/model_file.cpp
+)
+target_include_directories(umf_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(umf_model PUBLIC umf_core ${TORCH_LIBRARIES})

@@ -2,6 +2,7 @@
 add_library(umf_retarget
   src/skeleton.cpp
   src/kinematics.cpp
+  src/bvh.cpp
   src/atomic_file.cpp
   src/scene.cpp
 )

@@ -14,3 +14,34 @@ endfunction()
 umf_test(test_representation)
 umf_test(test_physics_check)
 umf_test(test_wordnet)
+umf_test(test_scene)
+umf_test(test_datasets)
+target_link_libraries(test_datasets PRIVATE GTest::gmock)
+
+# Model tests (libtorch).
+function(umf_model_test name)
+  umf_test(${name})
+  target_link_libraries(${name} PRIVATE umf_model)
+endfunction()
+
+umf_model_test(test_model_math)
+umf_model_test(test_model_modules)
+umf_model_test(test_model_file)
+umf_model_test(test_model_bench)
+
+# The real CLI end to end, driven by pytest with the system Python (the one
+# Blender uses).
+add_test(NAME pytest_cli_data
+  COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_cli_data.py)
+set_tests_properties(pytest_cli_data PROPERTIES ENVIRONMENT "UMF_BIN=$<TARGET_FILE:umf>" TIMEOUT 900)
+umf_test(test_bvh)
+target_link_libraries(test_bvh PRIVATE GTest::gmock)
+# A CMU clip written by `umf data bvh` opens in Blender's own BVH importer (only where Blender is installed).
+find_program(UMF_BLENDER blender)
+if(UMF_BLENDER AND EXISTS /usr/share/assimp/models/BVH/01_01.bvh)
+  add_test(NAME bvh_write_cmu COMMAND umf data bvh --clip /usr/share/assimp/models/BVH/01_01.bvh --fps 30 --out ${CMAKE_CURRENT_BINARY_DIR}/cmu_01_01.bvh --positions-json ${CMAKE_CURRENT_BINARY_DIR}/cmu_01_01.json)
+  set_tests_properties(bvh_write_cmu PROPERTIES FIXTURES_SETUP cmu_bvh)
+  add_test(NAME blender_bvh_import COMMAND ${UMF_BLENDER} -b --factory-startup --python-exit-code 1 -P ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_bvh_in_blender.py -- ${CMAKE_CURRENT_BINARY_DIR}/cmu_01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/cmu_01_01.json)
+  set_tests_properties(blender_bvh_import PROPERTIES FIXTURES_REQUIRED cmu_bvh TIMEOUT 300)
+endif()
+umf_test(test_choreography)

@@ -130,8 +130,8 @@ JointMotion slice(const JointMotion& m, int begin, int end) {
 // max_seconds worth otherwise. The duration of n frames is n / fps.
 int kept_frames(int n, float fps, const LoadOptions& o) {
   if (n < o.min_seconds * fps - 1e-4f) return 0;
-  int limit = static_cast<int>(std::floor(o.max_seconds * fps + 1e-4f));
-  return std::max(0, std::min(n, limit));
+  double limit = std::floor(static_cast<double>(o.max_seconds) * fps + 1e-4);
+  return limit >= n ? n : std::max(0, static_cast<int>(limit));
 }
 
 void report(const LoadOptions& o, int done, int total) {

@@ -2,6 +2,8 @@
 add_executable(umf
   main.cpp
   cmd_data.cpp
+  cmd_data_synth.cpp
   cmd_data_check.cpp
+  cmd_data_bvh.cpp
 )
 target_link_libraries(umf PRIVATE umf_core umf_retarget CLI11::CLI11)

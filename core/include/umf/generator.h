@@ -1,0 +1,83 @@
+// The public entry point to text-to-motion: load a model file once, then
+// generate scenes of N people from a prompt. The CLI, the Python binding and
+// the Blender add-on all call this.
+//
+// Basic usage:
+//   auto generator = umf::Generator::load("samples/models/umf-default.umf");
+//   umf::GenerateParams params = umf::default_generate_params();
+//   params.prompt = "two people shake hands";
+//   params.agents = 2;
+//   umf::Scene scene = generator->generate(params);
+//
+// Thread safety: one Generator may be used from one thread at a time; use
+// one Generator per thread for parallel work. Torch headers are not needed
+// to use this header.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "umf/error.h"
+#include "umf/retarget/scene.h"
+
+namespace umf {
+
+struct GenerateParams {
+  std::string prompt;
+  int agents = 1;
+  float seconds = 6.0f;
+  uint64_t seed = 0;
+  int pflow_low_steps = 45;   // P-Flow steps at the low-resolution stage(s)
+  int pflow_high_steps = 5;   // P-Flow steps at full resolution
+  int sflow_steps = 10;       // S-Flow steps per further agent
+  float guidance = 3.0f;      // classifier-free guidance scale (1 = none)
+  bool use_rk4 = false;       // RK4 instead of Euler (4 evaluations per step)
+  int threads = 0;            // torch intra-op threads; 0 keeps the current setting
+  // Called with (fraction done in [0, 1], stage name). May be empty.
+  std::function<void(float, const std::string&)> progress;
+  // When set and true, generation stops and throws umf::Cancelled.
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+GenerateParams default_generate_params();
+
+struct ModelInfo {
+  std::string name;
+  float fps = 20.0f;
+  float min_seconds = 1.0f;
+  float max_seconds = 10.0f;
+  int max_agents = 10;
+  int64_t parameters = 0;
+  std::string description;    // the model card's first line
+};
+
+class Cancelled : public Error {
+ public:
+  Cancelled() : Error("generation cancelled") {}
+};
+
+class Generator {
+ public:
+  // Throws DataError naming the path for a missing, truncated or foreign file.
+  static std::unique_ptr<Generator> load(const std::string& model_path);
+  virtual ~Generator() = default;
+
+  // Algorithm 1 of the paper: one P-Flow pass, agents - 1 S-Flow passes, one
+  // batched VAE decode, then joints in one shared world frame. Throws
+  // InvalidArgument for an empty prompt, agents outside [1, max_agents] or
+  // seconds outside the model's range.
+  virtual Scene generate(const GenerateParams& params) = 0;
+  virtual ModelInfo info() const = 0;
+  // Words of the prompt the model does not know (after alias look-up).
+  virtual std::vector<std::string> unknown_words(const std::string& prompt) const = 0;
+};
+
+// Where the embedded default model lives: $UMF_MODEL if set, else the
+// repository's samples/models/umf-default.umf beside the build.
+std::string default_model_path();
+
+}  // namespace umf

@@ -1,0 +1,59 @@
+// The flow transformer shared by every P-Flow stage (and, with its own
+// weights, by S-Flow): one pre-norm transformer over
+//   [time embedding, data-set token, pooled text token, text tokens, latent tokens]
+// with learned positions (one table per pyramid resolution for the latent
+// tokens); the velocity is read from the latent positions, Linear to r.
+//
+// Checkpoint names: time_mlp.{0,2}, dataset_embed, pooled_proj, text_proj,
+// latent_in, prefix_pos, latent_pos_<level>, stack.*, out.
+#pragma once
+
+#include <torch/torch.h>
+
+#include "umf/model/model_config.h"
+#include "umf/model/text_encoder.h"
+#include "umf/model/transformer.h"
+
+namespace umf {
+
+struct FlowDenoiserOptions {
+  int width = 256, layers = 7, heads = 4, ff = 512;
+  double dropout = 0.0;
+  int latent_dim = 32;
+  int text_width = 256, text_max_len = 32;
+  int num_datasets = 2;
+  int full_side = 4;  // side of the full-resolution token grid
+  int levels = 2;     // resolutions: level l has side full_side / 2^(levels-1-l)
+
+  static FlowDenoiserOptions pflow(const UmfConfig& c);
+  static FlowDenoiserOptions sflow(const UmfConfig& c);
+};
+
+// Sinusoidal features of t in [0, 1] (scaled by 1000, as diffusion models do): [B] -> [B, dim].
+torch::Tensor timestep_features(const torch::Tensor& t, int dim);
+
+struct FlowDenoiserImpl : torch::nn::Module {
+  explicit FlowDenoiserImpl(const FlowDenoiserOptions& options);
+
+  // z: [B, n, r] at resolution `level` (n = side^2); t: [B] absolute time;
+  // dataset: [B] int64; cond: text of B samples -> velocity [B, n, r].
+  torch::Tensor forward(const torch::Tensor& z, const torch::Tensor& t, const torch::Tensor& dataset,
+                        const TextCondition& cond, int level);
+
+  // Classifier-free guidance in one batched forward: the conditional and the
+  // unconditional branch stacked along the batch, u + scale (c - u).
+  // cond_pair: cat_conditions(cond, uncond) of 2B samples.
+  torch::Tensor guided(const torch::Tensor& z, const torch::Tensor& t, const torch::Tensor& dataset,
+                       const TextCondition& cond_pair, double scale, int level);
+
+  FlowDenoiserOptions options;
+  torch::nn::Sequential time_mlp{nullptr};
+  torch::nn::Embedding dataset_embed{nullptr};
+  torch::nn::Linear pooled_proj{nullptr}, text_proj{nullptr}, latent_in{nullptr}, out{nullptr};
+  torch::Tensor prefix_pos;
+  std::vector<torch::Tensor> latent_pos;
+  TransformerStack stack{nullptr};
+};
+TORCH_MODULE(FlowDenoiser);
+
+}  // namespace umf

@@ -1,0 +1,58 @@
+// The whole UMF model (text encoder, VAE, P-Flow, S-Flow) and its one-file
+// format: a torch::serialize archive holding every weight under its module
+// name, plus "umf_format" (the format name and version) and "umf_metadata", a
+// JSON string with the configuration, the normalisation statistics, the
+// vocabulary, fps and training metadata. Loading builds the modules from the
+// stored configuration, so small and paper-sized models load the same way.
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "umf/core/features.h"
+#include "umf/model/model_config.h"
+#include "umf/model/motion_vae.h"
+#include "umf/model/pflow.h"
+#include "umf/model/sflow.h"
+#include "umf/model/text_encoder.h"
+#include "umf/model/vocabulary.h"
+
+namespace umf {
+
+struct UmfModelImpl : torch::nn::Module {
+  explicit UmfModelImpl(const UmfConfig& config);
+
+  UmfConfig config;
+  TextEncoder text{nullptr};
+  MotionVae vae{nullptr};
+  PFlow pflow{nullptr};
+  SFlow sflow{nullptr};
+};
+TORCH_MODULE(UmfModel);
+
+struct ModelMetadata {
+  UmfConfig config;
+  NormalizationStats stats;
+  Vocabulary vocabulary;
+  nlohmann::json training = nlohmann::json::object();  // steps, losses, data, time, ...
+  // True only when every stage has been trained; never set for a fresh model.
+  bool trained = false;
+};
+
+struct LoadedModel {
+  UmfModel model{nullptr};
+  ModelMetadata metadata;
+};
+
+// Writes atomically (a temporary file in the same folder, then rename).
+// Throws InvalidArgument when the metadata does not fit the model
+// (config differs, vocabulary larger than the embedding, stats not 262-d).
+void save_model(const std::string& path, UmfModel& model, const ModelMetadata& metadata);
+
+// Throws DataError naming the path and the problem for a missing, truncated,
+// foreign or inconsistent file.
+LoadedModel load_model(const std::string& path);
+
+}  // namespace umf

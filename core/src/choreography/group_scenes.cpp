@@ -1,0 +1,132 @@
+// Group scenes of 3 to 10 people (evaluation only): formations placed so
+// that neighbours stay a body width or more apart.
+#include <algorithm>
+#include <cmath>
+
+#include "choreography_detail.h"
+#include "umf/core/error.h"
+
+namespace umf {
+
+const std::vector<std::string>& group_activity_names() {
+  static const std::vector<std::string> names = {"walk together", "stand in a circle", "surround one person", "line up",
+                                                 "dance in a group"};
+  return names;
+}
+
+GroupScene generate_group_scene(uint64_t seed, float fps, const std::string& activity, int people) {
+  using namespace choreo;
+  const auto& names = group_activity_names();
+  if (!activity.empty() && std::find(names.begin(), names.end(), activity) == names.end())
+    throw InvalidArgument("unknown group activity '" + activity + "'");
+  if (people != 0 && (people < 3 || people > 10)) throw InvalidArgument("a group scene has 3 to 10 people");
+  if (!(fps > 0.0f)) throw InvalidArgument("fps must be positive");
+  Rng rng(seed);
+  const std::string kind = activity.empty() ? rng.pick(names) : activity;
+  const int n = people ? people : rng.integer(3, 10);
+  const float duration = rng.uniform(4.0f, 8.0f);
+
+  struct Member {
+    Body body;
+    Timeline timeline;
+    glm::vec3 origin{0.0f};
+    float heading = 0.0f;
+  };
+  std::vector<Member> members(static_cast<size_t>(n));
+  for (auto& m : members) m.body = make_body(make_skeleton(random_proportions(rng)));
+
+  // People on a circle facing its centre, at least `spacing` apart.
+  auto circle = [&](int first, int count, float spacing, float min_radius) {
+    float r = std::max(min_radius, spacing * count / (2.0f * kPi));
+    float start = rng.uniform(0.0f, 2.0f * kPi);
+    for (int k = 0; k < count; ++k) {
+      float angle = start + 2.0f * kPi * k / count;
+      Member& m = members[static_cast<size_t>(first + k)];
+      m.origin = {r * std::sin(angle), 0.0f, r * std::cos(angle)};
+      m.heading = angle + kPi;  // facing the centre
+    }
+  };
+  auto standing_actions = [&](Member& m, float d) {
+    static const std::vector<std::string> options = {"idle", "look around", "wave", "clap", "point", "idle"};
+    std::string name = rng.pick(options);
+    Action a = make_single_action(name, m.body, rng);
+    m.timeline.actions.push_back(make_idle(m.body, rng, rng.uniform(0.3f, 1.5f)));
+    m.timeline.actions.push_back(a);
+    float rest = d - m.timeline.duration();
+    if (rest > 0.05f) m.timeline.actions.push_back(make_idle(m.body, rng, rest));
+  };
+
+  std::vector<std::string> captions;
+  const std::string count_word = std::to_string(n);
+  if (kind == "walk together") {
+    const int per_row = n <= 4 ? n : (n <= 6 ? 3 : 4);
+    float s = rng.uniform(0.9f, 1.3f);
+    for (int k = 0; k < n; ++k) {
+      int row = k / per_row, col = k % per_row;
+      int in_row = std::min(per_row, n - row * per_row);
+      Member& m = members[static_cast<size_t>(k)];
+      m.origin = {(col - 0.5f * (in_row - 1)) * rng.uniform(0.75f, 0.85f), 0.0f, -1.3f * row + rng.uniform(-0.1f, 0.1f)};
+      m.timeline.actions.push_back(make_idle(m.body, rng, rng.uniform(0.2f, 0.4f)));
+      m.timeline.actions.push_back(make_walk(m.body, rng, s, duration - 0.8f));
+    }
+    captions = {"a group of " + count_word + " people walk forward together.", count_word + " people walk side by side in a group.",
+                "a group of people walk ahead together.", "several people walk together in the same direction."};
+  } else if (kind == "stand in a circle" || kind == "dance in a group") {
+    bool dance = kind == "dance in a group";
+    circle(0, n, dance ? 1.1f : 0.85f, dance ? 1.2f : 0.9f);
+    Rng shared(rng.next());
+    for (auto& m : members) {
+      if (dance) {
+        Rng copy = shared;
+        m.timeline.actions.push_back(make_idle(m.body, rng, 0.3f));
+        m.timeline.actions.push_back(make_dance(m.body, copy, duration - 0.6f));
+      } else {
+        standing_actions(m, duration);
+      }
+    }
+    captions = dance ? std::vector<std::string>{"a group of " + count_word + " people dance together in a circle.",
+                                                count_word + " people dance in a group.", "a group of people dance together.",
+                                                "several people dance in a circle facing each other."}
+                     : std::vector<std::string>{"a group of " + count_word + " people stand in a circle.",
+                                                count_word + " people stand in a circle facing each other.",
+                                                "a group of people gather in a circle.", "several people stand around in a circle and chat."};
+  } else if (kind == "surround one person") {
+    circle(1, n - 1, 0.85f, 1.3f);
+    members[0].origin = {0.0f, 0.0f, 0.0f};
+    members[0].heading = rng.uniform(0.0f, 2.0f * kPi);
+    members[0].timeline.actions.push_back(make_idle(members[0].body, rng, 0.5f));
+    members[0].timeline.actions.push_back(make_single_action("look around", members[0].body, rng));
+    float rest = duration - members[0].timeline.duration();
+    if (rest > 0.05f) members[0].timeline.actions.push_back(make_idle(members[0].body, rng, rest));
+    for (int k = 1; k < n; ++k) standing_actions(members[static_cast<size_t>(k)], duration);
+    captions = {"a group of people surround one person.", std::to_string(n - 1) + " people stand in a circle around one person.",
+                "one person stands in the middle while the others gather around.", "several people surround a person in the centre."};
+  } else {  // line up
+    float spacing = rng.uniform(0.8f, 1.1f);
+    for (int k = 0; k < n; ++k) {
+      Member& m = members[static_cast<size_t>(k)];
+      m.origin = {rng.uniform(-0.05f, 0.05f), 0.0f, -spacing * k};
+      standing_actions(m, duration);
+    }
+    captions = {count_word + " people line up one behind the other.", "a group of people stand in a line.",
+                "several people wait in a queue.", "people stand in single file, one behind another."};
+  }
+
+  const float total = [&] {
+    float d = duration;
+    for (const auto& m : members) d = std::max(d, m.timeline.duration());
+    return std::min(d, 10.0f);
+  }();
+  const int frames = frame_count(total, fps);
+  GroupScene scene;
+  scene.activity = kind;
+  for (auto& m : members) {
+    float rest = total - m.timeline.duration();
+    if (rest > 0.05f) m.timeline.actions.push_back(make_idle(m.body, rng, rest));
+    scene.people.push_back(integrate_motion(m.body, sample_timeline(m.timeline, fps, frames), fps, m.origin, m.heading));
+  }
+  scene.captions = scene_captions(captions, rng, 4);
+  return scene;
+}
+
+}  // namespace umf

@@ -1,0 +1,88 @@
+#include "umf/model/flow_denoiser.h"
+
+#include <cmath>
+
+namespace umf {
+
+FlowDenoiserOptions FlowDenoiserOptions::pflow(const UmfConfig& c) {
+  FlowDenoiserOptions o;
+  o.width = c.flow_width;
+  o.layers = c.pflow_layers;
+  o.heads = c.flow_heads;
+  o.ff = c.flow_ff;
+  o.dropout = c.flow_dropout;
+  o.latent_dim = c.latent_dim;
+  o.text_width = c.text_width;
+  o.text_max_len = c.text_max_len;
+  o.num_datasets = c.num_datasets;
+  o.full_side = c.grid_side();
+  o.levels = c.pyramid_stages;
+  return o;
+}
+
+FlowDenoiserOptions FlowDenoiserOptions::sflow(const UmfConfig& c) {
+  FlowDenoiserOptions o = pflow(c);
+  o.layers = c.sflow_layers;
+  o.levels = 1;
+  return o;
+}
+
+torch::Tensor timestep_features(const torch::Tensor& t, int dim) {
+  // t: [B] -> [B, dim] = [cos(1000 t f), sin(1000 t f)], f log-spaced in [1e-4, 1]
+  const int half = dim / 2;
+  auto freqs = torch::exp(-std::log(10000.0) * torch::arange(half, torch::kFloat) / half);
+  auto args = (t.to(torch::kFloat) * 1000.0).unsqueeze(1) * freqs.unsqueeze(0);
+  return torch::cat({torch::cos(args), torch::sin(args)}, 1);
+}
+
+FlowDenoiserImpl::FlowDenoiserImpl(const FlowDenoiserOptions& o) : options(o) {
+  const int w = o.width;
+  time_mlp = register_module("time_mlp", torch::nn::Sequential(torch::nn::Linear(w, w), torch::nn::SiLU(),
+                                                               torch::nn::Linear(w, w)));
+  dataset_embed = register_module("dataset_embed", torch::nn::Embedding(o.num_datasets, w));
+  pooled_proj = register_module("pooled_proj", torch::nn::Linear(o.text_width, w));
+  text_proj = register_module("text_proj", torch::nn::Linear(o.text_width, w));
+  latent_in = register_module("latent_in", torch::nn::Linear(o.latent_dim, w));
+  prefix_pos = register_parameter("prefix_pos", torch::randn({3 + o.text_max_len, w}) * 0.02);
+  for (int l = 0; l < o.levels; ++l) {
+    const int side = o.full_side >> (o.levels - 1 - l);
+    latent_pos.push_back(register_parameter("latent_pos_" + std::to_string(l), torch::randn({side * side, w}) * 0.02));
+  }
+  stack = register_module("stack", TransformerStack(TransformerOptions{w, o.heads, o.ff, o.dropout, true}, o.layers));
+  out = register_module("out", torch::nn::Linear(w, o.latent_dim));
+  torch::NoGradGuard no_grad;
+  out->weight.zero_();
+  out->bias.zero_();
+}
+
+torch::Tensor FlowDenoiserImpl::forward(const torch::Tensor& z, const torch::Tensor& t, const torch::Tensor& dataset,
+                                        const TextCondition& cond, int level) {
+  // z: [B, n, r], t: [B], dataset: [B], cond.tokens: [B, L, dt], cond.pooled: [B, dt]
+  TORCH_CHECK(level >= 0 && level < options.levels, "flow denoiser: no resolution level ", level);
+  const int64_t B = z.size(0), n = z.size(1), L = cond.tokens.size(1);
+  TORCH_CHECK(n == latent_pos[level].size(0), "flow denoiser: ", n, " tokens at level ", level);
+  TORCH_CHECK(L <= options.text_max_len && cond.batch() == B, "flow denoiser: text condition does not fit");
+  // prefix: [B, 3, w] = time, data set, pooled text
+  auto prefix = torch::stack({time_mlp->forward(timestep_features(t, options.width)),
+                              dataset_embed->forward(dataset), pooled_proj->forward(cond.pooled)},
+                             1);
+  auto text = text_proj->forward(cond.tokens);                                      // [B, L, w]
+  auto head = torch::cat({prefix, text}, 1) + prefix_pos.slice(0, 0, 3 + L).unsqueeze(0);
+  auto latent = latent_in->forward(z) + latent_pos[level].unsqueeze(0);             // [B, n, w]
+  auto seq = torch::cat({head, latent}, 1);                                         // [B, 3 + L + n, w]
+  auto valid = torch::cat({torch::ones({B, 3}, torch::kBool), cond.valid, torch::ones({B, n}, torch::kBool)}, 1);
+  seq = stack->forward(seq, valid);
+  return out->forward(seq.slice(1, 3 + L, 3 + L + n));                             // [B, n, r]
+}
+
+torch::Tensor FlowDenoiserImpl::guided(const torch::Tensor& z, const torch::Tensor& t, const torch::Tensor& dataset,
+                                       const TextCondition& cond_pair, double scale, int level) {
+  // z: [B, n, r]; cond_pair: 2B samples (conditional first) -> [B, n, r]
+  const int64_t B = z.size(0);
+  TORCH_CHECK(cond_pair.batch() == 2 * B, "guidance needs the conditional and unconditional text stacked");
+  auto v = forward(torch::cat({z, z}), torch::cat({t, t}), torch::cat({dataset, dataset}), cond_pair, level);
+  auto vc = v.slice(0, 0, B), vu = v.slice(0, B, 2 * B);
+  return vu + scale * (vc - vu);
+}
+
+}  // namespace umf

@@ -1,0 +1,98 @@
+#include "umf/model/model_config.h"
+
+#include <cmath>
+
+#include "umf/core/error.h"
+
+namespace umf {
+
+// Every serialised field, in one list, so that writing and reading cannot drift apart.
+#define UMF_CONFIG_FIELDS(X)                                                              \
+  X(feature_dim) X(fps) X(max_frames) X(vae_hidden) X(vae_layers) X(vae_heads) X(vae_ff)  \
+  X(vae_norm_first) X(vae_dropout) X(latent_tokens) X(latent_dim) X(lambda_kl)            \
+  X(lambda_velocity) X(lambda_foot) X(lambda_bone) X(vocab_size) X(text_width)            \
+  X(text_layers) X(text_heads) X(text_ff) X(text_max_len) X(flow_width) X(pflow_layers)   \
+  X(sflow_layers) X(flow_heads) X(flow_ff) X(flow_dropout) X(num_datasets)                \
+  X(adapter_width) X(adapter_layers) X(adapter_heads) X(max_agents) X(pyramid_stages)     \
+  X(gamma) X(text_dropout) X(lambda_recon) X(sflow_context_recon) X(sflow_use_adapter)    \
+  X(sflow_share_pflow) X(pflow_steps) X(sflow_steps) X(guidance)
+
+void to_json(nlohmann::json& j, const UmfConfig& c) {
+  j = nlohmann::json::object();
+#define UMF_WRITE(f) j[#f] = c.f;
+  UMF_CONFIG_FIELDS(UMF_WRITE)
+#undef UMF_WRITE
+}
+
+void from_json(const nlohmann::json& j, UmfConfig& c) {
+#define UMF_READ(f) j.at(#f).get_to(c.f);
+  UMF_CONFIG_FIELDS(UMF_READ)
+#undef UMF_READ
+}
+
+int UmfConfig::grid_side() const {
+  int side = static_cast<int>(std::lround(std::sqrt(static_cast<double>(latent_tokens))));
+  return side * side == latent_tokens ? side : -1;
+}
+
+namespace {
+void require(bool ok, const std::string& what) {
+  if (!ok) throw InvalidArgument("model configuration: " + what);
+}
+}  // namespace
+
+void UmfConfig::validate() const {
+  require(feature_dim > 0, "feature_dim must be positive");
+  require(fps > 0.0f, "fps must be positive");
+  require(max_frames >= 2, "max_frames must be at least 2");
+  require(vae_layers >= 1 && vae_layers % 2 == 1, "vae_layers must be odd (in-blocks, middle, out-blocks)");
+  require(vae_heads > 0 && vae_hidden % vae_heads == 0, "vae_hidden must be divisible by vae_heads");
+  require(latent_tokens > 0 && grid_side() > 0, "latent_tokens must be a square number (a token grid)");
+  require(latent_dim > 0, "latent_dim must be positive");
+  require(vocab_size >= 4, "vocab_size must hold at least the 4 special tokens");
+  require(text_heads > 0 && text_width % text_heads == 0, "text_width must be divisible by text_heads");
+  require(text_max_len >= 2, "text_max_len must hold BOS and EOS");
+  require(flow_heads > 0 && flow_width % flow_heads == 0, "flow_width must be divisible by flow_heads");
+  require(flow_width % 2 == 0, "flow_width must be even (sinusoidal time embedding)");
+  require(pflow_layers >= 1 && sflow_layers >= 1 && text_layers >= 1 && adapter_layers >= 1,
+          "every transformer needs at least one layer");
+  require(adapter_heads > 0 && adapter_width % adapter_heads == 0, "adapter_width must be divisible by adapter_heads");
+  require(num_datasets >= 1 && max_agents >= 2, "num_datasets >= 1 and max_agents >= 2");
+  require(pyramid_stages >= 1, "pyramid_stages must be at least 1");
+  require(grid_side() % (1 << (pyramid_stages - 1)) == 0,
+          "the token grid side must be divisible by 2^(pyramid_stages - 1)");
+  require(gamma < 0.0 && gamma > -1.0 / 3.0, "gamma must lie in (-1/3, 0) so the jump covariance is positive definite");
+  require(static_cast<int>(pflow_steps.size()) == pyramid_stages, "pflow_steps needs one budget per pyramid stage");
+  for (int s : pflow_steps) require(s >= 1, "every pyramid stage needs at least one step");
+  require(sflow_steps >= 1, "sflow_steps must be at least 1");
+  require(text_dropout >= 0.0 && text_dropout < 1.0, "text_dropout must lie in [0, 1)");
+}
+
+UmfConfig UmfConfig::default_small() { return UmfConfig{}; }
+
+UmfConfig UmfConfig::paper() {
+  UmfConfig c;
+  c.vae_hidden = 512;
+  c.vae_layers = 9;
+  c.vae_heads = 4;
+  c.vae_ff = 1024;
+  c.vae_norm_first = false;
+  c.latent_tokens = 16;
+  c.latent_dim = 64;
+  c.vocab_size = 8192;
+  c.text_width = 768;
+  c.text_layers = 2;
+  c.text_heads = 8;
+  c.text_ff = 2048;
+  c.text_max_len = 77;
+  c.flow_width = 512;
+  c.pflow_layers = 13;
+  c.sflow_layers = 13;
+  c.flow_heads = 4;
+  c.flow_ff = 1024;
+  c.adapter_width = 512;
+  c.adapter_heads = 4;
+  return c;
+}
+
+}  // namespace umf

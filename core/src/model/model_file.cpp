@@ -1,0 +1,116 @@
+#include "umf/model/model_file.h"
+
+#include <filesystem>
+#include <sstream>
+
+#include "umf/core/error.h"
+#include "umf/core/npy.h"
+
+namespace umf {
+
+namespace {
+constexpr const char* kFormat = "umf-model";
+constexpr int64_t kVersion = 1;
+
+void check_metadata(const UmfModelImpl& model, const ModelMetadata& m) {
+  if (nlohmann::json(m.config) != nlohmann::json(model.config))
+    throw InvalidArgument("model file: metadata config differs from the model's");
+  if (m.vocabulary.size() > m.config.vocab_size)
+    throw InvalidArgument("model file: vocabulary of " + std::to_string(m.vocabulary.size()) +
+                          " words does not fit the embedding of " + std::to_string(m.config.vocab_size));
+  if (static_cast<int>(m.stats.mean.size()) != m.config.feature_dim ||
+      static_cast<int>(m.stats.std.size()) != m.config.feature_dim)
+    throw InvalidArgument("model file: normalisation statistics must have " + std::to_string(m.config.feature_dim) +
+                          " dimensions");
+}
+}  // namespace
+
+UmfModelImpl::UmfModelImpl(const UmfConfig& c) : config(c) {
+  c.validate();
+  text = register_module("text", TextEncoder(c));
+  vae = register_module("vae", MotionVae(c));
+  pflow = register_module("pflow", PFlow(c));
+  sflow = register_module("sflow", SFlow(c, c.sflow_share_pflow ? pflow->denoiser : FlowDenoiser(nullptr)));
+}
+
+void save_model(const std::string& path, UmfModel& model, const ModelMetadata& m) {
+  check_metadata(*model, m);
+  nlohmann::json meta = {{"config", m.config},
+                         {"normalization", {{"mean", m.stats.mean}, {"std", m.stats.std}}},
+                         {"vocabulary", m.vocabulary.to_json()},
+                         {"fps", m.config.fps},
+                         {"trained", m.trained},
+                         {"training", m.training}};
+  torch::serialize::OutputArchive archive;
+  model->save(archive);
+  archive.write("umf_format", c10::IValue(std::string(kFormat)));
+  archive.write("umf_version", c10::IValue(kVersion));
+  archive.write("umf_metadata", c10::IValue(meta.dump()));
+  std::ostringstream bytes;
+  archive.save_to(bytes);
+  write_file_atomic(path, bytes.str());
+}
+
+LoadedModel load_model(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw DataError(path, "model file does not exist");
+  if (!std::filesystem::is_regular_file(path)) throw DataError(path, "model path is not a file");
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(path);
+  } catch (const c10::Error& e) {
+    throw DataError(path, "not a readable model archive (truncated or foreign file)");
+  }
+  c10::IValue format, version, meta_value;
+  if (!archive.try_read("umf_format", format) || !format.isString() || format.toStringRef() != kFormat)
+    throw DataError(path, "not a UMF model file (no umf_format entry)");
+  if (!archive.try_read("umf_version", version) || !version.isInt() || version.toInt() != kVersion)
+    throw DataError(path, "unsupported UMF model file version");
+  if (!archive.try_read("umf_metadata", meta_value) || !meta_value.isString())
+    throw DataError(path, "model file has no metadata");
+
+  LoadedModel out;
+  try {
+    auto meta = nlohmann::json::parse(meta_value.toStringRef());
+    out.metadata.config = meta.at("config").get<UmfConfig>();
+    out.metadata.stats.mean = meta.at("normalization").at("mean").get<std::vector<float>>();
+    out.metadata.stats.std = meta.at("normalization").at("std").get<std::vector<float>>();
+    out.metadata.vocabulary = Vocabulary::from_json(meta.at("vocabulary"));
+    out.metadata.trained = meta.at("trained").get<bool>();
+    out.metadata.training = meta.at("training");
+  } catch (const nlohmann::json::exception& e) {
+    throw DataError(path, std::string("malformed model metadata: ") + e.what());
+  } catch (const InvalidArgument& e) {
+    throw DataError(path, std::string("malformed model metadata: ") + e.what());
+  }
+  try {
+    out.model = UmfModel(out.metadata.config);
+    check_metadata(*out.model, out.metadata);
+  } catch (const InvalidArgument& e) {
+    throw DataError(path, std::string("inconsistent model metadata: ") + e.what());
+  }
+  // Module::load replaces tensors whatever their shape, so the shapes the
+  // configuration implies are recorded first and checked afterwards.
+  std::vector<std::pair<std::string, std::vector<int64_t>>> expected;
+  for (const auto& p : out.model->named_parameters()) expected.emplace_back(p.key(), p.value().sizes().vec());
+  for (const auto& b : out.model->named_buffers()) expected.emplace_back(b.key(), b.value().sizes().vec());
+  try {
+    out.model->load(archive);
+  } catch (const c10::Error& e) {
+    std::string what = e.what_without_backtrace();
+    throw DataError(path, "weights do not match the stored configuration: " + what.substr(0, what.find('\n')));
+  }
+  auto params = out.model->named_parameters();
+  auto buffers = out.model->named_buffers();
+  for (const auto& [name, sizes] : expected) {
+    const torch::Tensor* t = params.find(name);
+    if (!t) t = buffers.find(name);
+    if (!t || t->sizes().vec() != sizes)
+      throw DataError(path, "weights do not match the stored configuration: tensor '" + name + "' has shape " +
+                                (t ? c10::str(t->sizes()) : std::string("(missing)")) + ", expected " +
+                                c10::str(c10::IntArrayRef(sizes)));
+  }
+  out.model->eval();
+  return out;
+}
+
+}  // namespace umf

@@ -1,0 +1,55 @@
+#include "umf/model/pflow.h"
+
+#include "umf/core/error.h"
+
+namespace umf {
+
+PFlowImpl::PFlowImpl(const UmfConfig& c) : config(c), schedule(c.pyramid_stages, c.grid_side(), c.gamma) {
+  denoiser = register_module("denoiser", FlowDenoiser(FlowDenoiserOptions::pflow(c)));
+}
+
+PFlowLoss PFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, const torch::Tensor& z1,
+                                   const torch::Tensor& dataset, int stage, c10::optional<at::Generator> gen) {
+  // z1: [B, p, r]
+  const int64_t B = z1.size(0);
+  if (stage < 0) stage = static_cast<int>(torch::randint(schedule.stages(), {1}, gen, torch::kLong).item<int64_t>());
+  TORCH_CHECK(stage < schedule.stages(), "P-Flow: no stage ", stage);
+  auto cond = text->drop(text->forward(ids), config.text_dropout, gen);
+  auto eps = torch::randn(z1.sizes(), gen, z1.options());
+  auto ends = schedule.endpoints(z1, eps, stage);                      // [B, n_k, r] each
+  auto t_rescaled = torch::rand({B}, gen, z1.options());
+  auto z_t = PyramidSchedule::interpolate(ends, t_rescaled);
+  auto t = schedule.start(stage) + t_rescaled * (schedule.end(stage) - schedule.start(stage));
+  auto v = denoiser->forward(z_t, t, dataset, cond, stage);
+  return {torch::mse_loss(v, ends.end - ends.start), stage};
+}
+
+torch::Tensor denoiser_velocity(FlowDenoiser& denoiser, const torch::Tensor& z, double t, const torch::Tensor& dataset,
+                                const TextCondition& cond_pair, double guidance, int level) {
+  auto tb = torch::full({z.size(0)}, t, z.options());
+  if (guidance == 1.0 && cond_pair.batch() == z.size(0)) return denoiser->forward(z, tb, dataset, cond_pair, level);
+  return denoiser->guided(z, tb, dataset, cond_pair, guidance, level);
+}
+
+torch::Tensor PFlowImpl::sample(const TextCondition& cond_pair, const torch::Tensor& dataset,
+                                const FlowSampleOptions& o) {
+  // -> [B, p, r]; B = dataset.size(0)
+  const int K = schedule.stages();
+  if (static_cast<int>(o.steps.size()) != K)
+    throw InvalidArgument("P-Flow: " + std::to_string(o.steps.size()) + " step budgets for " + std::to_string(K) +
+                          " pyramid stages");
+  const int64_t B = dataset.size(0), r = config.latent_dim;
+  auto z = torch::randn({B, schedule.tokens(0), r}, o.generator, torch::kFloat);
+  for (int k = 0; k < K; ++k) {
+    if (k > 0) z = schedule.jump(z, k, o.generator);
+    const double s = schedule.start(k), e = schedule.end(k);
+    // The network predicts d z / d t' (t' rescaled to [0, 1] in the stage); it sees absolute t.
+    VelocityField field = [&](const torch::Tensor& x, double tr) {
+      return denoiser_velocity(denoiser, x, s + tr * (e - s), dataset, cond_pair, o.guidance, k);
+    };
+    z = integrate(o.method, field, z, 0.0, 1.0, o.steps[k]);
+  }
+  return z;
+}
+
+}  // namespace umf

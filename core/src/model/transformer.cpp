@@ -1,0 +1,97 @@
+#include "umf/model/transformer.h"
+
+#include <cmath>
+
+namespace umf {
+
+SelfAttentionImpl::SelfAttentionImpl(int width, int heads_, double dropout_) : heads(heads_), dropout(dropout_) {
+  qkv = register_module("qkv", torch::nn::Linear(width, 3 * width));
+  out = register_module("out", torch::nn::Linear(width, width));
+}
+
+torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& key_valid) {
+  // x: [B, L, d] -> qkv: [3, B, H, L, d/H]
+  const int64_t B = x.size(0), L = x.size(1), d = x.size(2), dh = d / heads;
+  auto q_k_v = qkv->forward(x).view({B, L, 3, heads, dh}).permute({2, 0, 3, 1, 4});
+  auto q = q_k_v[0], k = q_k_v[1], v = q_k_v[2];
+  // scores: [B, H, L, L]
+  auto scores = torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(dh)));
+  if (key_valid.defined())
+    scores = scores.masked_fill(key_valid.logical_not().view({B, 1, 1, L}), -std::numeric_limits<float>::infinity());
+  auto weights = torch::softmax(scores, -1);
+  if (dropout > 0.0 && is_training()) weights = torch::dropout(weights, dropout, true);
+  // [B, H, L, dh] -> [B, L, d]
+  auto y = torch::matmul(weights, v).transpose(1, 2).reshape({B, L, d});
+  return out->forward(y);
+}
+
+TransformerBlockImpl::TransformerBlockImpl(const TransformerOptions& o) : options(o) {
+  attn = register_module("attn", SelfAttention(o.width, o.heads, o.dropout));
+  norm1 = register_module("norm1", torch::nn::LayerNorm(torch::nn::LayerNormOptions({o.width})));
+  norm2 = register_module("norm2", torch::nn::LayerNorm(torch::nn::LayerNormOptions({o.width})));
+  ff1 = register_module("ff1", torch::nn::Linear(o.width, o.ff));
+  ff2 = register_module("ff2", torch::nn::Linear(o.ff, o.width));
+  drop = register_module("drop", torch::nn::Dropout(o.dropout));
+}
+
+torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& key_valid) {
+  // x: [B, L, d] -> [B, L, d]
+  auto feed = [&](const torch::Tensor& h) { return drop->forward(ff2->forward(torch::gelu(ff1->forward(h)))); };
+  if (options.norm_first) {
+    auto h = x + drop->forward(attn->forward(norm1->forward(x), key_valid));
+    return h + feed(norm2->forward(h));
+  }
+  auto h = norm1->forward(x + drop->forward(attn->forward(x, key_valid)));
+  return norm2->forward(h + feed(h));
+}
+
+TransformerStackImpl::TransformerStackImpl(const TransformerOptions& o, int layers) {
+  blocks = register_module("blocks", torch::nn::ModuleList());
+  for (int i = 0; i < layers; ++i) blocks->push_back(TransformerBlock(o));
+  norm = register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({o.width})));
+}
+
+torch::Tensor TransformerStackImpl::forward(torch::Tensor x, const torch::Tensor& key_valid) {
+  // x: [B, L, d] -> [B, L, d]
+  for (auto& block : *blocks) x = block->as<TransformerBlock>()->forward(x, key_valid);
+  return norm->forward(x);
+}
+
+SkipTransformerImpl::SkipTransformerImpl(const TransformerOptions& o, int layers) {
+  TORCH_CHECK(layers >= 1 && layers % 2 == 1, "a skip transformer needs an odd number of layers");
+  const int half = (layers - 1) / 2;
+  in_blocks = register_module("in_blocks", torch::nn::ModuleList());
+  out_blocks = register_module("out_blocks", torch::nn::ModuleList());
+  fuse = register_module("fuse", torch::nn::ModuleList());
+  for (int i = 0; i < half; ++i) {
+    in_blocks->push_back(TransformerBlock(o));
+    out_blocks->push_back(TransformerBlock(o));
+    fuse->push_back(torch::nn::Linear(2 * o.width, o.width));
+  }
+  middle = register_module("middle", TransformerBlock(o));
+  norm = register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({o.width})));
+}
+
+torch::Tensor SkipTransformerImpl::forward(torch::Tensor x, const torch::Tensor& key_valid) {
+  // x: [B, L, d] -> [B, L, d]
+  std::vector<torch::Tensor> skips;
+  for (auto& block : *in_blocks) {
+    x = block->as<TransformerBlock>()->forward(x, key_valid);
+    skips.push_back(x);
+  }
+  x = middle->forward(x, key_valid);
+  for (size_t i = 0; i < out_blocks->size(); ++i) {
+    x = fuse[i]->as<torch::nn::Linear>()->forward(torch::cat({x, skips.back()}, -1));
+    skips.pop_back();
+    x = out_blocks[i]->as<TransformerBlock>()->forward(x, key_valid);
+  }
+  return norm->forward(x);
+}
+
+int64_t count_parameters(torch::nn::Module& module) {
+  int64_t n = 0;
+  for (const auto& p : module.parameters()) n += p.numel();
+  return n;
+}
+
+}  // namespace umf

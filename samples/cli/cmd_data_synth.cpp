@@ -1,0 +1,46 @@
+// `umf data synth`: generates the procedural choreography corpus.
+#include <cstdio>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "commands.h"
+#include "umf/core/choreography.h"
+
+namespace umf::cli {
+
+void add_data_synth_command(CLI::App& data) {
+  auto options = std::make_shared<CorpusOptions>();
+  CLI::App* cmd = data.add_subcommand("synth", "Generate the synthetic corpus (HumanML3D singles, InterHuman pairs, groups)");
+  cmd->add_option("--out", options->out_dir, "Output folder")->required();
+  cmd->add_option("--seed", options->seed, "Corpus seed; the same seed gives byte-identical files")->capture_default_str();
+  cmd->add_option("--singles", options->singles, "Single-person clips (HumanML3D format, 20 fps)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--pairs", options->pairs, "Two-person scenes (InterHuman format, 30 fps)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--groups", options->groups, "Group scenes of 3-10 people (evaluation only)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--threads", options->threads, "Worker threads")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->callback([options]() {
+    CorpusOptions o = *options;
+    o.progress = [](const CorpusProgress& p) {
+      double rate = p.elapsed_seconds > 0 ? p.done / p.elapsed_seconds : 0.0;
+      double eta = rate > 0 ? (p.total - p.done) / rate : 0.0;
+      std::fprintf(stderr, "\rsynth: %ld/%ld clips  %.0f clips/s  ETA %.0f s   ", p.done, p.total, rate, eta);
+      if (p.done == p.total) std::fprintf(stderr, "\n");
+    };
+    CorpusStats stats = synthesize_corpus(o);
+    std::printf("wrote %d single clips (%ld frames at 20 fps), %d pair scenes (%ld frames at 30 fps), %d group scenes to %s in %.1f s\n",
+                stats.singles, stats.single_frames, stats.pairs, stats.pair_frames, stats.groups, o.out_dir.c_str(),
+                stats.seconds);
+    std::printf("actions:");
+    for (const auto& [name, n] : stats.actions) std::printf(" %s=%d", name.c_str(), n);
+    std::printf("\ninteractions:");
+    for (const auto& [name, n] : stats.interactions) std::printf(" %s=%d", name.c_str(), n);
+    std::printf("\ngroups:");
+    for (const auto& [name, n] : stats.group_activities) std::printf(" %s=%d", name.c_str(), n);
+    std::printf("\nstatistics in %s/stats.json\n", o.out_dir.c_str());
+  });
+}
+
+}  // namespace umf::cli

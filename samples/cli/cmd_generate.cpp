@@ -1,0 +1,86 @@
+// `umf generate`: prompt + number of people in, a scene file out.
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+
+#include "commands.h"
+#include "progress_bar.h"
+#include "umf/generator.h"
+
+namespace umf::cli {
+namespace {
+
+struct GenerateOptions {
+  GenerateParams params = default_generate_params();
+  std::string out;
+  std::string model;
+  std::string pflow_steps;
+  bool quiet = false;
+};
+
+// "45,5" -> {45, 5}
+std::pair<int, int> parse_step_pair(const std::string& text) {
+  std::stringstream in(text);
+  int low = 0, high = 0;
+  char comma = 0;
+  if (!(in >> low >> comma >> high) || comma != ',' || low < 0 || high < 1 || !in.eof())
+    throw InvalidArgument("--pflow-steps must be LOW,HIGH with LOW >= 0 and HIGH >= 1, got '" + text + "'");
+  return {low, high};
+}
+
+// Fails before any work when the output cannot be written.
+void require_writable_output(const std::string& out) {
+  namespace fs = std::filesystem;
+  fs::path p(out);
+  if (p.extension() != ".json")
+    throw InvalidArgument("--out must end in .json (other formats come with the exporters), got '" + out + "'");
+  fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  if (!fs::is_directory(dir)) throw DataError(out, "output folder does not exist");
+  if (::access(dir.c_str(), W_OK) != 0) throw DataError(out, "output folder is not writable");
+}
+
+void run_generate(GenerateOptions& o) {
+  require_writable_output(o.out);
+  if (!o.pflow_steps.empty()) std::tie(o.params.pflow_low_steps, o.params.pflow_high_steps) = parse_step_pair(o.pflow_steps);
+  std::string model_path = o.model.empty() ? default_model_path() : o.model;
+  auto generator = Generator::load(model_path);
+  ProgressBar bar("generate", o.quiet);
+  o.params.progress = [&](float fraction, const std::string& stage) { bar.update(fraction, stage); };
+  Scene scene = generator->generate(o.params);
+  bar.finish();
+  write_scene_json(o.out, scene);
+  if (!scene.unknown_words.empty()) {
+    std::cerr << "umf: note: words the model does not know:";
+    for (const auto& w : scene.unknown_words) std::cerr << " " << w;
+    std::cerr << "\n";
+  }
+  if (!o.quiet)
+    std::cerr << "wrote " << o.out << ": " << scene.agents.size() << " agents, " << scene.num_frames() << " frames at "
+              << scene.fps << " fps\n";
+}
+
+}  // namespace
+
+void add_generate_command(CLI::App& app) {
+  auto o = std::make_shared<GenerateOptions>();
+  CLI::App* cmd = app.add_subcommand("generate", "Generate motion for N people from a text prompt");
+  cmd->add_option("--prompt", o->params.prompt, "What the people do")->required();
+  cmd->add_option("--agents", o->params.agents, "Number of people")->capture_default_str();
+  cmd->add_option("--seconds", o->params.seconds, "Duration in seconds")->capture_default_str();
+  cmd->add_option("--seed", o->params.seed, "Random seed (same seed, same bytes)")->capture_default_str();
+  cmd->add_option("--out", o->out, "Output scene file (.json)")->required();
+  cmd->add_option("--model", o->model, "Model file (default: $UMF_MODEL or the embedded default)");
+  cmd->add_option("--pflow-steps", o->pflow_steps, "P-Flow steps LOW,HIGH (default 45,5)");
+  cmd->add_option("--sflow-steps", o->params.sflow_steps, "S-Flow steps per further person")->capture_default_str();
+  cmd->add_option("--guidance", o->params.guidance, "Classifier-free guidance scale")->capture_default_str();
+  cmd->add_flag("--rk4", o->params.use_rk4, "Integrate with RK4 instead of Euler");
+  cmd->add_option("--threads", o->params.threads, "CPU threads (0: all cores)")->capture_default_str();
+  cmd->add_flag("--quiet", o->quiet, "No progress output");
+  cmd->callback([o]() { run_generate(*o); });
+}
+
+}  // namespace umf::cli

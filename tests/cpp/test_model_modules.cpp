@@ -1,0 +1,348 @@
+// Behaviour of the model modules on tiny sizes: text encoder, motion VAE and
+// its loss terms, the flow denoiser with guidance, P-Flow and S-Flow training
+// steps and sampling, and small overfitting runs that show each training
+// step actually learns.
+#include <chrono>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "model_test_util.h"
+#include "umf/core/error.h"
+#include "umf/model/flow_denoiser.h"
+#include "umf/model/motion_vae.h"
+#include "umf/model/pflow.h"
+#include "umf/model/sflow.h"
+#include "umf/model/text_encoder.h"
+#include "umf/retarget/skeleton.h"
+
+using namespace umf;
+using umf::test::max_abs_diff;
+using umf::test::tiny_config;
+
+namespace {
+struct Seeded : ::testing::Test {
+  void SetUp() override {
+    torch::manual_seed(0);
+    torch::set_num_threads(2);
+  }
+};
+using TextEncoderTest = Seeded;
+using MotionVaeTest = Seeded;
+using FlowTest = Seeded;
+
+torch::Tensor ids_of(const Vocabulary& v, const std::vector<std::string>& prompts, int max_len) {
+  std::vector<std::vector<int64_t>> ids;
+  for (const auto& p : prompts) ids.push_back(v.encode(p, max_len).ids);
+  return batch_token_ids(ids);
+}
+}  // namespace
+
+TEST_F(TextEncoderTest, PoolsAtEosAndIgnoresPadding) {
+  auto c = tiny_config();
+  TextEncoder text(c);
+  text->eval();
+  auto vocab = Vocabulary::build({"a man walks forward", "two people shake hands"});
+  auto single = ids_of(vocab, {"a man walks"}, c.text_max_len);
+  auto padded = ids_of(vocab, {"a man walks", "two people shake hands and walks"}, c.text_max_len);
+  auto a = text->forward(single), b = text->forward(padded);
+  const int64_t L = single.size(1);
+  EXPECT_EQ(b.tokens.sizes(), (std::vector<int64_t>{2, padded.size(1), c.text_width}));
+  EXPECT_EQ(b.pooled.sizes(), (std::vector<int64_t>{2, c.text_width}));
+  EXPECT_LT(max_abs_diff(a.pooled[0], b.pooled[0]), 1e-5);
+  EXPECT_LT(max_abs_diff(a.tokens[0], b.tokens[0].slice(0, 0, L)), 1e-5);
+  EXPECT_FALSE(b.valid[0][L].item<bool>());
+  // A different prompt gives a different pooled feature.
+  EXPECT_GT(max_abs_diff(b.pooled[0], b.pooled[1]), 1e-4);
+  EXPECT_THROW(text->forward(torch::ones({1, c.text_max_len + 1}, torch::kLong)), InvalidArgument);
+}
+
+TEST_F(TextEncoderTest, DropReplacesWithTheLearnedEmptyPrompt) {
+  auto c = tiny_config();
+  TextEncoder text(c);
+  auto vocab = Vocabulary::build({"a man walks forward"});
+  auto cond = text->forward(ids_of(vocab, {"a man walks", "a man"}, c.text_max_len));
+  auto kept = text->drop(cond, 0.0);
+  EXPECT_TRUE(torch::equal(kept.pooled, cond.pooled));
+  auto gone = text->drop(cond, 0.999999);
+  auto empty = text->empty(2);
+  EXPECT_TRUE(torch::equal(gone.pooled, empty.pooled));
+  EXPECT_TRUE(torch::equal(gone.tokens.select(1, 0), empty.tokens.select(1, 0)));
+  EXPECT_EQ(gone.valid.sum().item<int64_t>(), 2);
+  // Gradients reach the null parameters through the dropped path.
+  gone.pooled.sum().backward();
+  EXPECT_GT(text->null_pooled.grad().abs().sum().item<double>(), 0.0);
+  auto pair = cat_conditions(cond, empty);
+  EXPECT_EQ(pair.batch(), 4);
+  EXPECT_EQ(pair.tokens.size(1), cond.tokens.size(1));
+  EXPECT_FALSE(pair.valid[2][1].item<bool>());
+}
+
+TEST_F(MotionVaeTest, ShapesAndPaddingInvariance) {
+  auto c = tiny_config();
+  MotionVae vae(c);
+  vae->eval();
+  auto x = torch::randn({1, 12, 262});
+  auto alone = vae->encode(x, {});
+  EXPECT_EQ(alone.mu.sizes(), (std::vector<int64_t>{1, c.latent_tokens, c.latent_dim}));
+  // The same clip in a batch padded to 20 frames, padding masked out.
+  auto batch = torch::cat({torch::constant_pad_nd(x, {0, 0, 0, 8}), torch::randn({1, 20, 262})});
+  auto valid = torch::ones({2, 20}, torch::kBool);
+  valid[0].slice(0, 12).fill_(false);
+  auto padded = vae->encode(batch, valid);
+  EXPECT_LT(max_abs_diff(alone.mu[0], padded.mu[0]), 1e-5);
+  EXPECT_LT(max_abs_diff(alone.logvar[0], padded.logvar[0]), 1e-5);
+  auto dec_alone = vae->decode(alone.mu, 12);
+  auto dec_padded = vae->decode(padded.mu, 20, valid);
+  EXPECT_EQ(dec_alone.sizes(), (std::vector<int64_t>{1, 12, 262}));
+  EXPECT_LT(max_abs_diff(dec_alone[0], dec_padded[0].slice(0, 0, 12)), 1e-4);
+  EXPECT_THROW(vae->decode(alone.mu, c.max_frames + 1), InvalidArgument);
+  // Reparameterisation: mean mu, standard deviation exp(logvar / 2).
+  VaeEncoding e{torch::full({20000, 1, 1}, 0.5), torch::full({20000, 1, 1}, std::log(0.09))};
+  auto z = MotionVaeImpl::reparameterize(e);
+  EXPECT_NEAR(z.mean().item<double>(), 0.5, 0.01);
+  EXPECT_NEAR(z.std().item<double>(), 0.3, 0.01);
+}
+
+namespace {
+// A clip whose velocity block is the true position difference: the rest pose
+// translated by `step` per frame; contacts all set to `contact`.
+torch::Tensor consistent_clip(int T, const torch::Tensor& step, float contact) {
+  auto rest = smpl_reference_skeleton().rest_positions();
+  auto pos0 = torch::empty({22, 3});
+  for (int j = 0; j < 22; ++j)
+    for (int a = 0; a < 3; ++a) pos0[j][a] = rest[j][a];
+  auto x = torch::zeros({1, T, 262});
+  for (int t = 0; t < T; ++t) {
+    x[0][t].slice(0, 0, 66).copy_((pos0 + step * t).view({66}));
+    x[0][t].slice(0, 66, 132).copy_(step.expand({22, 3}).reshape({66}));
+    x[0][t].slice(0, 258, 262).fill_(contact);
+  }
+  return x;
+}
+}  // namespace
+
+TEST_F(MotionVaeTest, LossTermsMeasureWhatTheyName) {
+  auto c = tiny_config();
+  auto norm = FeatureNorm{torch::rand({262}) * 0.1, torch::rand({262}) + 0.5};
+  auto step = torch::tensor({0.02f, 0.0f, 0.01f});
+  auto target = consistent_clip(10, step, 0.0f);
+  auto x = norm.normalize(target);
+  VaeOutput out{x.clone(), torch::zeros({1, 4, 4}), torch::zeros({1, 4, 4}), {}};
+  auto l = vae_loss(out, x, {}, norm, c);
+  EXPECT_NEAR(l.reconstruction.item<double>(), 0.0, 1e-9);
+  EXPECT_NEAR(l.kl.item<double>(), 0.0, 1e-9);  // N(0, I) posterior
+  EXPECT_NEAR(l.velocity.item<double>(), 0.0, 1e-5);
+  EXPECT_NEAR(l.bone_length.item<double>(), 0.0, 1e-5);
+  EXPECT_NEAR(l.foot_contact.item<double>(), 0.0, 1e-9);  // no contacts in the target
+
+  // Target says planted: the predicted feet move |0.02| + |0.01| per frame (L1 over xyz).
+  auto planted = norm.normalize(consistent_clip(10, step, 1.0f));
+  auto pred = consistent_clip(10, step, 1.0f);
+  auto l2 = vae_loss({norm.normalize(pred), out.mu, out.logvar, {}}, planted, {}, norm, c);
+  EXPECT_NEAR(l2.foot_contact.item<double>(), 0.03, 1e-4);
+
+  // Positions scaled by 1.1 about the origin: every bone 10% longer, velocities inconsistent.
+  auto scaled = target.clone();
+  scaled.slice(2, 0, 66).mul_(1.1);
+  auto l3 = vae_loss({norm.normalize(scaled), out.mu, out.logvar, {}}, x, {}, norm, c);
+  auto rest = smpl_reference_skeleton();
+  double mean_bone = 0.0;
+  for (int j = 1; j < 22; ++j) mean_bone += rest.bone_length(j) / 21.0;
+  EXPECT_NEAR(l3.bone_length.item<double>(), 0.1 * mean_bone, 1e-4);
+  EXPECT_NEAR(l3.velocity.item<double>(), 0.1 * (0.02 + 0.0 + 0.01) / 3.0, 1e-4);
+  EXPECT_GT(l3.reconstruction.item<double>(), 0.0);
+  // KL of N(1, I) against N(0, I): 0.5 per entry.
+  auto l4 = vae_loss({x.clone(), torch::ones({1, 4, 4}), torch::zeros({1, 4, 4}), {}}, x, {}, norm, c);
+  EXPECT_NEAR(l4.kl.item<double>(), 0.5, 1e-6);
+  // Padded frames do not count.
+  auto garbage = x.clone();
+  garbage[0].slice(0, 6).add_(5.0);
+  auto valid = torch::ones({1, 10}, torch::kBool);
+  valid[0].slice(0, 6).fill_(false);
+  auto l5 = vae_loss({garbage, out.mu, out.logvar, {}}, x, valid, norm, c);
+  EXPECT_NEAR(l5.reconstruction.item<double>(), 0.0, 1e-9);
+  EXPECT_NEAR(l5.bone_length.item<double>(), 0.0, 1e-5);
+}
+
+TEST_F(MotionVaeTest, TinyVaeOverfitsAHandfulOfClips) {
+  auto c = tiny_config();
+  MotionVae vae(c);
+  // 4 smooth synthetic clips of 24 frames, 262-d, roughly unit scale.
+  auto t = torch::linspace(0, 1, 24).view({1, 24, 1});
+  auto freq = torch::rand({4, 1, 262}) * 6 + 1, phase = torch::rand({4, 1, 262}) * 6.28;
+  auto x = torch::sin(freq * t * 3.14 + phase);
+  auto norm = FeatureNorm::identity(262);
+  torch::optim::Adam opt(vae->parameters(), torch::optim::AdamOptions(3e-3));
+  double first = 0.0, last = 0.0;
+  for (int step = 0; step < 300; ++step) {
+    auto out = vae->forward(x, {});
+    auto l = vae_loss(out, x, {}, norm, c);
+    opt.zero_grad();
+    l.reconstruction.add(c.lambda_kl * l.kl).backward();
+    opt.step();
+    if (step == 0) first = l.reconstruction.item<double>();
+    last = l.reconstruction.item<double>();
+  }
+  RecordProperty("vae_parameters", std::to_string(count_parameters(*vae)));
+  EXPECT_LT(last, first / 5.0) << "first " << first << " last " << last;
+}
+
+TEST_F(FlowTest, GuidanceIsOneBatchedForwardOfBothBranches) {
+  auto c = tiny_config();
+  FlowDenoiser d(FlowDenoiserOptions::pflow(c));
+  TextEncoder text(c);
+  // Give the zero-initialised output layer weights so the branches differ.
+  torch::NoGradGuard no_grad;
+  d->out->weight.normal_(0, 0.5);
+  auto vocab = Vocabulary::build({"a man walks forward"});
+  auto cond = text->forward(ids_of(vocab, {"a man walks", "walks"}, c.text_max_len));
+  auto uncond = text->empty(2);
+  auto z = torch::randn({2, 4, 4}), t = torch::tensor({0.3f, 0.8f}), ds = torch::tensor({0L, 1L});
+  auto vc = d->forward(z, t, ds, cond, 1), vu = d->forward(z, t, ds, uncond, 1);
+  auto g = d->guided(z, t, ds, cat_conditions(cond, uncond), 3.0, 1);
+  EXPECT_LT(max_abs_diff(g, vu + 3.0 * (vc - vu)), 1e-5);
+  EXPECT_GT(max_abs_diff(vc, vu), 1e-3);
+  // Data-set token and time reach the output.
+  EXPECT_GT(max_abs_diff(d->forward(z, t, torch::tensor({1L, 0L}), cond, 1), vc), 1e-4);
+  EXPECT_GT(max_abs_diff(d->forward(z, t + 0.1, ds, cond, 1), vc), 1e-4);
+  // The coarse level takes its own token count.
+  EXPECT_EQ(d->forward(torch::randn({2, 1, 4}), t, ds, cond, 0).sizes(), (std::vector<int64_t>{2, 1, 4}));
+  EXPECT_THROW(d->forward(z, t, ds, cond, 0), c10::Error);
+}
+
+TEST_F(FlowTest, PFlowTrainingStepReachesTextAndDenoiser) {
+  auto c = tiny_config();
+  PFlow pflow(c);
+  TextEncoder text(c);
+  auto vocab = Vocabulary::build({"a man walks forward"});
+  auto ids = ids_of(vocab, {"a man walks", "a man"}, c.text_max_len);
+  auto z1 = torch::randn({2, 4, 4});
+  for (int stage : {0, 1}) {
+    auto l = pflow->training_loss(text, ids, z1, torch::tensor({0L, 1L}), stage);
+    EXPECT_EQ(l.stage, stage);
+    EXPECT_TRUE(std::isfinite(l.loss.item<double>()));
+    // Untrained output is zero, so the loss is the mean squared target velocity.
+    EXPECT_GT(l.loss.item<double>(), 0.1);
+  }
+  auto l = pflow->training_loss(text, ids, z1, torch::tensor({0L, 1L}));
+  l.loss.backward();
+  EXPECT_GT(pflow->denoiser->out->weight.grad().abs().sum().item<double>(), 0.0);
+  FlowSampleOptions bad;
+  bad.steps = {5};
+  EXPECT_THROW(pflow->sample(text->empty(1), torch::zeros({1}, torch::kLong), bad), InvalidArgument);
+}
+
+TEST_F(FlowTest, TinyPFlowOverfitsOneLatentAndSamplesDeterministically) {
+  auto c = tiny_config();
+  c.text_dropout = 0.0;
+  PFlow pflow(c);
+  TextEncoder text(c);
+  auto vocab = Vocabulary::build({"a man walks forward"});
+  const int64_t B = 32;
+  auto ids = ids_of(vocab, {"a man walks"}, c.text_max_len).expand({B, -1}).contiguous();
+  auto target = torch::randn({1, 4, 4});
+  auto ds = torch::zeros({B}, torch::kLong);
+  std::vector<torch::Tensor> params = pflow->parameters();
+  for (auto& p : text->parameters()) params.push_back(p);
+  torch::optim::Adam opt(params, torch::optim::AdamOptions(2e-3));
+  for (int step = 0; step < 400; ++step) {
+    auto l = pflow->training_loss(text, ids, target.expand({B, 4, 4}), ds);
+    opt.zero_grad();
+    l.loss.backward();
+    opt.step();
+  }
+  torch::NoGradGuard no_grad;
+  pflow->eval();
+  text->eval();
+  auto cond = text->forward(ids.slice(0, 0, 4));
+  FlowSampleOptions o;
+  o.steps = {10, 10};
+  o.guidance = 1.0;
+  o.generator = at::detail::createCPUGenerator(5);
+  auto z = pflow->sample(cond, torch::zeros({4}, torch::kLong), o);
+  const double scale = target.abs().mean().item<double>();
+  EXPECT_LT((z - target).abs().mean().item<double>(), 0.2 * scale);
+  // RK4 reaches the same point.
+  o.method = Integrator::kRk4;
+  o.generator = at::detail::createCPUGenerator(5);
+  EXPECT_LT((pflow->sample(cond, torch::zeros({4}, torch::kLong), o) - target).abs().mean().item<double>(),
+            0.2 * scale);
+  // Same seed, same latent; guidance uses the batched pair.
+  o.method = Integrator::kEuler;
+  o.guidance = 2.0;
+  auto pair = cat_conditions(cond, text->empty(4));
+  o.generator = at::detail::createCPUGenerator(9);
+  auto g1 = pflow->sample(pair, torch::zeros({4}, torch::kLong), o);
+  o.generator = at::detail::createCPUGenerator(9);
+  EXPECT_TRUE(torch::equal(g1, pflow->sample(pair, torch::zeros({4}, torch::kLong), o)));
+}
+
+TEST_F(FlowTest, SFlowPathsStartAtTheContext) {
+  auto c = tiny_config();
+  SFlow sflow(c);
+  TextEncoder text(c);
+  auto vocab = Vocabulary::build({"two people shake hands"});
+  auto ids = ids_of(vocab, {"two people shake hands", "shake hands"}, c.text_max_len);
+  auto prev = torch::randn({2, 3, 4, 4}), W = torch::randn({2, 4, 4});
+  auto ds = torch::ones({2}, torch::kLong);
+  // Untrained adapter (zero output layer): C is the agent-wise mean of the previous latents.
+  auto C = sflow->context(prev);
+  EXPECT_LT(max_abs_diff(C, prev.mean(1)), 1e-6);
+  // Untrained denoiser predicts 0: L_trans = |W - C|^2 exactly; sampling stays at C.
+  auto l = sflow->training_loss(text, ids, prev, W, ds);
+  EXPECT_NEAR(l.transformation.item<double>(), torch::mse_loss(W, C).item<double>(), 1e-6);
+  EXPECT_NEAR(l.total.item<double>(),
+              l.transformation.item<double>() + c.lambda_recon * l.reconstruction.item<double>(), 1e-6);
+  EXPECT_GT(l.reconstruction.item<double>(), 0.0);
+  FlowSampleOptions o;
+  o.steps = {10};
+  o.guidance = 1.0;
+  EXPECT_LT(max_abs_diff(sflow->sample(prev, text->forward(ids), ds, o), C), 1e-6);
+  // Ablations.
+  auto no_adapter = c;
+  no_adapter.sflow_use_adapter = false;
+  no_adapter.sflow_context_recon = false;
+  SFlow plain(no_adapter);
+  EXPECT_TRUE(torch::equal(plain->context(prev), prev.select(1, 2)));
+  EXPECT_EQ(plain->training_loss(text, ids, prev, W, ds).reconstruction.item<double>(), 0.0);
+  auto shared_cfg = c;
+  shared_cfg.sflow_share_pflow = true;
+  PFlow pflow(shared_cfg);
+  SFlow shared(shared_cfg, pflow->denoiser);
+  EXPECT_EQ(shared->level, shared_cfg.pyramid_stages - 1);
+  EXPECT_EQ(count_parameters(*shared), count_parameters(*shared->adapter));
+  EXPECT_TRUE(std::isfinite(shared->training_loss(text, ids, prev.select(1, 0).unsqueeze(1), W, ds).total.item<double>()));
+  EXPECT_THROW({ SFlow missing_share(shared_cfg); }, InvalidArgument);
+}
+
+TEST_F(FlowTest, TinySFlowLearnsAFixedOffsetReaction) {
+  auto c = tiny_config();
+  c.text_dropout = 0.0;
+  SFlow sflow(c);
+  TextEncoder text(c);
+  auto vocab = Vocabulary::build({"the second person mirrors the first"});
+  const int64_t B = 32;
+  auto ids = ids_of(vocab, {"the second person mirrors the first"}, c.text_max_len).expand({B, -1}).contiguous();
+  auto offset = torch::randn({1, 4, 4});
+  auto ds = torch::ones({B}, torch::kLong);
+  std::vector<torch::Tensor> params = sflow->parameters();
+  for (auto& p : text->parameters()) params.push_back(p);
+  torch::optim::Adam opt(params, torch::optim::AdamOptions(2e-3));
+  for (int step = 0; step < 300; ++step) {
+    auto prev = torch::randn({B, 1, 4, 4});
+    auto l = sflow->training_loss(text, ids, prev, prev.squeeze(1) + offset, ds);
+    opt.zero_grad();
+    l.total.backward();
+    opt.step();
+  }
+  torch::NoGradGuard no_grad;
+  sflow->eval();
+  auto prev = torch::randn({8, 1, 4, 4});
+  FlowSampleOptions o;
+  o.steps = {10};
+  o.guidance = 1.0;
+  auto w = sflow->sample(prev, text->forward(ids.slice(0, 0, 8)), torch::ones({8}, torch::kLong), o);
+  auto err = (w - prev.squeeze(1) - offset).abs().mean().item<double>();
+  EXPECT_LT(err, 0.15 * offset.abs().mean().item<double>()) << "error " << err;
+}

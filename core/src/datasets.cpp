@@ -241,7 +241,7 @@ std::vector<MotionClip> load_humanml3d(const std::string& root_text, const LoadO
       int n = kept_frames(end - begin, kHumanML3DFps, options);
       if (n < 2) continue;
       JointMotion part = slice(full, begin, begin + n);
-      if (options.fps != kHumanML3DFps) part = resample(part, options.fps);
+      if (options.fps != kHumanML3DFps) part = resample_keeping_bones(part, options.fps);
       if (part.num_frames() < 2) continue;
       MotionClip clip;
       clip.id = clip_id;
@@ -340,7 +340,7 @@ std::vector<MotionClip> load_interhuman(const std::string& root_text, const Load
         // Velocities and contacts are per-frame quantities and 6D rotations do
         // not interpolate linearly, so rows cannot simply be blended: the
         // positions are resampled and every feature recomputed from them.
-        JointMotion m = resample(positions_from_features(f, kInterHumanFps), options.fps);
+        JointMotion m = resample_keeping_bones(positions_from_features(f, kInterHumanFps), options.fps);
         if (m.num_frames() < 2) break;
         f = features_from_positions(m);
       }
@@ -350,6 +350,12 @@ std::vector<MotionClip> load_interhuman(const std::string& root_text, const Load
     report(options, k + 1, total);
   }
   return clips;
+}
+
+float native_fps(const std::string& root) {
+  if (fs::is_directory(fs::path(root) / "new_joints")) return 20.0f;
+  if (fs::is_directory(fs::path(root) / "motions_processed")) return 30.0f;
+  throw DataError(root, "not a data set folder: expected new_joints/ (HumanML3D) or motions_processed/ (InterHuman)");
 }
 
 std::vector<MotionClip> load_dataset(const std::string& root, const LoadOptions& options) {
@@ -365,7 +371,7 @@ void write_humanml3d_clip(const std::string& root_text, const std::string& id, c
   if (id.empty() || id.find_first_of("/\\") != std::string::npos)
     throw InvalidArgument("write_humanml3d_clip: bad clip id '" + id + "'");
   if (captions.empty()) throw InvalidArgument("write_humanml3d_clip: clip " + id + " has no caption");
-  JointMotion motion = motion_in.fps == kHumanML3DFps ? motion_in : resample(motion_in, kHumanML3DFps);
+  JointMotion motion = motion_in.fps == kHumanML3DFps ? motion_in : resample_keeping_bones(motion_in, kHumanML3DFps);
   if (motion.num_frames() < 2) throw InvalidArgument("write_humanml3d_clip: clip " + id + " has fewer than 2 frames");
   for (const auto& f : motion.frames)
     for (const auto& p : f)

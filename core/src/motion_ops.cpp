@@ -50,6 +50,12 @@ JointMotion resample(const JointMotion& motion, float target_fps) {
   return out;
 }
 
+JointMotion resample_keeping_bones(const JointMotion& motion, float target_fps) {
+  if (motion.num_frames() < 2 || motion.fps == target_fps) return resample(motion, target_fps);
+  RotationMotion solved = rotations_from_positions(motion, estimate_skeleton(motion));
+  return forward_kinematics(resample(solved, target_fps));
+}
+
 RotationMotion resample(const RotationMotion& motion, float target_fps) {
   int n = resampled_count(motion.num_frames(), motion.fps, target_fps);
   RotationMotion out;

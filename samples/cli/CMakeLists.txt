@@ -4,6 +4,7 @@ add_executable(umf
   cmd_data.cpp
   cmd_data_synth.cpp
   cmd_data_check.cpp
+  progress_bar.cpp
   cmd_data_bvh.cpp
 )
 target_link_libraries(umf PRIVATE umf_core umf_retarget CLI11::CLI11)

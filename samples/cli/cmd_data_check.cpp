@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "progress_bar.h"
 #include "umf/core/datasets.h"
 #include "umf/core/error.h"
 #include "umf/core/npy.h"
@@ -43,15 +44,17 @@ void run_check(const CheckOptions& o) {
     LoadOptions load;
     load.split = o.split;
     load.max_clips = o.max_clips;
-    load.progress = [&](int done, int total) {
-      std::cerr << "\r[" << name << "] loading " << done << "/" << total << std::flush;
-    };
+    // Measured at the stored rate: resampling would itself shorten bones.
+    load.fps = native_fps(path);
+    ProgressBar loading("[" + name + "] loading");
+    load.progress = [&](int done, int total) { loading.update(static_cast<double>(done) / total); };
     auto clips = load_dataset(path, load);
-    std::cerr << "\n";
+    loading.finish();
+    ProgressBar measuring("[" + name + "] measuring");
     auto report = summarize_physics(clips, o.threads, [&](int done, int total) {
-      std::cerr << "\r[" << name << "] measuring " << done << "/" << total << std::flush;
+      measuring.update(static_cast<double>(done) / total);
     });
-    std::cerr << "\n";
+    measuring.finish();
     std::cout << "== " << name << " (" << path << ")\n" << report.to_table();
     auto failures = report.failures();
     for (const auto& f : failures) std::cout << "  FAIL: " << f << "\n";

@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.h"
+#include "progress_bar.h"
 #include "umf/core/choreography.h"
 
 namespace umf::cli {
@@ -23,13 +24,15 @@ void add_data_synth_command(CLI::App& data) {
   cmd->add_option("--threads", options->threads, "Worker threads")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->callback([options]() {
     CorpusOptions o = *options;
-    o.progress = [](const CorpusProgress& p) {
+    auto bar = std::make_shared<ProgressBar>("synth");
+    o.progress = [bar](const CorpusProgress& p) {
       double rate = p.elapsed_seconds > 0 ? p.done / p.elapsed_seconds : 0.0;
-      double eta = rate > 0 ? (p.total - p.done) / rate : 0.0;
-      std::fprintf(stderr, "\rsynth: %ld/%ld clips  %.0f clips/s  ETA %.0f s   ", p.done, p.total, rate, eta);
-      if (p.done == p.total) std::fprintf(stderr, "\n");
+      bar->update(p.total > 0 ? static_cast<double>(p.done) / p.total : 1.0,
+                  std::to_string(p.done) + "/" + std::to_string(p.total) + " clips, " +
+                      std::to_string(static_cast<long>(rate)) + " clips/s");
     };
     CorpusStats stats = synthesize_corpus(o);
+    bar->finish();
     std::printf("wrote %d single clips (%ld frames at 20 fps), %d pair scenes (%ld frames at 30 fps), %d group scenes to %s in %.1f s\n",
                 stats.singles, stats.single_frames, stats.pairs, stats.pair_frames, stats.groups, o.out_dir.c_str(),
                 stats.seconds);

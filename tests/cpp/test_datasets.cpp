@@ -150,10 +150,19 @@ TEST(HumanML3D, ResamplesTwentyToThirtyFps) {
   JointMotion p = positions_from_features(a.people[0], 30.0f);
   for (int j = 0; j < kNumJoints; ++j)
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(p.frames[3][j][k], raw.row(2)[3 * j + k], 1e-5);
-  // Frame 1 (t = 1/30 s) lies two thirds of the way from frame 0 to frame 1.
+  // Frame 1 (t = 1/30 s) lies two thirds of the way from frame 0 to frame 1:
+  // rotations are interpolated, so it sits on the arc near the straight line
+  // between the two source frames, with the source's bone lengths.
   for (int k = 0; k < 3; ++k)
     EXPECT_NEAR(p.frames[1][kLeftAnkle][k], raw.row(0)[3 * kLeftAnkle + k] / 3 + 2 * raw.row(1)[3 * kLeftAnkle + k] / 3,
-                1e-5);
+                3e-3);
+  auto bone = [](const float* row, int j) {
+    int q = smpl_parents()[j];
+    return std::sqrt(std::pow(row[3 * j] - row[3 * q], 2.0f) + std::pow(row[3 * j + 1] - row[3 * q + 1], 2.0f) +
+                     std::pow(row[3 * j + 2] - row[3 * q + 2], 2.0f));
+  };
+  for (int j = 1; j < kNumJoints; ++j)
+    EXPECT_NEAR(glm::length(p.frames[1][j] - p.frames[1][smpl_parents()[j]]), bone(raw.row(0), j), 1e-4);
 }
 
 TEST(HumanML3D, MirroredIdsFilteredOnRequest) {

@@ -24,7 +24,8 @@ namespace {
 struct Seeded : ::testing::Test {
   void SetUp() override {
     torch::manual_seed(0);
-    torch::set_num_threads(2);
+    // Tiny models: one thread avoids OpenMP hand-off costs that dominate at these sizes.
+    torch::set_num_threads(1);
   }
 };
 using TextEncoderTest = Seeded;
@@ -168,12 +169,13 @@ TEST_F(MotionVaeTest, LossTermsMeasureWhatTheyName) {
 TEST_F(MotionVaeTest, TinyVaeOverfitsAHandfulOfClips) {
   auto c = tiny_config();
   MotionVae vae(c);
-  // 4 smooth synthetic clips of 24 frames, 262-d, roughly unit scale.
+  // 4 smooth synthetic clips of 24 frames: like motion features, 262-d frames driven by a
+  // few underlying signals (here 4 sinusoids per clip mixed by one fixed 4 x 262 basis).
   auto t = torch::linspace(0, 1, 24).view({1, 24, 1});
-  auto freq = torch::rand({4, 1, 262}) * 6 + 1, phase = torch::rand({4, 1, 262}) * 6.28;
-  auto x = torch::sin(freq * t * 3.14 + phase);
+  auto freq = torch::rand({4, 1, 4}) * 6 + 1, phase = torch::rand({4, 1, 4}) * 6.28;
+  auto x = torch::matmul(torch::sin(freq * t * 3.14 + phase), torch::randn({4, 262}) * 0.5);
   auto norm = FeatureNorm::identity(262);
-  torch::optim::Adam opt(vae->parameters(), torch::optim::AdamOptions(3e-3));
+  torch::optim::Adam opt(vae->parameters(), torch::optim::AdamOptions(1e-2));
   double first = 0.0, last = 0.0;
   for (int step = 0; step < 300; ++step) {
     auto out = vae->forward(x, {});
@@ -185,7 +187,7 @@ TEST_F(MotionVaeTest, TinyVaeOverfitsAHandfulOfClips) {
     last = l.reconstruction.item<double>();
   }
   RecordProperty("vae_parameters", std::to_string(count_parameters(*vae)));
-  EXPECT_LT(last, first / 5.0) << "first " << first << " last " << last;
+  EXPECT_LT(last, first / 10.0) << "first " << first << " last " << last;
 }
 
 TEST_F(FlowTest, GuidanceIsOneBatchedForwardOfBothBranches) {
@@ -324,13 +326,17 @@ TEST_F(FlowTest, TinySFlowLearnsAFixedOffsetReaction) {
   auto vocab = Vocabulary::build({"the second person mirrors the first"});
   const int64_t B = 32;
   auto ids = ids_of(vocab, {"the second person mirrors the first"}, c.text_max_len).expand({B, -1}).contiguous();
-  auto offset = torch::randn({1, 4, 4});
+  // The reaction lies well away from the context: where W is close to C, the reaction path
+  // near t = 1 and the context path (which also ends at C) overlap and L_recon competes with L_trans.
+  auto offset = 2.0 * torch::randn({1, 4, 4});
   auto ds = torch::ones({B}, torch::kLong);
   std::vector<torch::Tensor> params = sflow->parameters();
   for (auto& p : text->parameters()) params.push_back(p);
-  torch::optim::Adam opt(params, torch::optim::AdamOptions(2e-3));
-  for (int step = 0; step < 300; ++step) {
-    auto prev = torch::randn({B, 1, 4, 4});
+  torch::optim::Adam opt(params, torch::optim::AdamOptions(3e-3));
+  for (int step = 0; step < 600; ++step) {
+    // Latents of earlier agents sit away from the noise distribution (as motion latents do),
+    // so the reaction path and the context path are distinguishable at t = 0.
+    auto prev = 2.0 + 0.5 * torch::randn({B, 1, 4, 4});
     auto l = sflow->training_loss(text, ids, prev, prev.squeeze(1) + offset, ds);
     opt.zero_grad();
     l.total.backward();
@@ -338,7 +344,7 @@ TEST_F(FlowTest, TinySFlowLearnsAFixedOffsetReaction) {
   }
   torch::NoGradGuard no_grad;
   sflow->eval();
-  auto prev = torch::randn({8, 1, 4, 4});
+  auto prev = 2.0 + 0.5 * torch::randn({8, 1, 4, 4});
   FlowSampleOptions o;
   o.steps = {10};
   o.guidance = 1.0;

@@ -251,3 +251,23 @@ TEST(Canonicalize, FloorOriginAndFacing) {
   EXPECT_EQ(h.shape[1], kHumanML3DFeatureDim);
   EXPECT_NEAR(h.row(0)[3], c.frames[0][0].y, 1e-6f);
 }
+
+TEST(Resample, KeepingBonesPreservesLengthsAndSharedFrames) {
+  RotationMotion truth = random_motion(41, 11, 1.2f);
+  JointMotion p = forward_kinematics(truth);
+  JointMotion r = resample_keeping_bones(p, 45.0f);  // 1.5x: every other output frame is a source frame
+  EXPECT_EQ(r.num_frames(), 61);
+  const auto& parents = smpl_parents();
+  for (const auto& f : r.frames)
+    for (int j = 1; j < kNumJoints; ++j)
+      EXPECT_NEAR(glm::length(f[j] - f[parents[j]]), truth.skeleton.bone_length(j), 1e-4f);
+  for (int k = 0; k < r.num_frames(); k += 3)
+    for (int j = 0; j < kNumJoints; ++j) EXPECT_LT(glm::length(r.frames[k][j] - p.frames[k * 2 / 3][j]), 1e-4f);
+  // Linear interpolation, by contrast, shortens the fast-rotating bones.
+  JointMotion linear = resample(p, 45.0f);
+  float worst = 0.0f;
+  for (const auto& f : linear.frames)
+    for (int j = 1; j < kNumJoints; ++j)
+      worst = std::max(worst, std::abs(glm::length(f[j] - f[parents[j]]) - truth.skeleton.bone_length(j)));
+  EXPECT_GT(worst, 1e-4f);
+}

@@ -59,6 +59,8 @@ std::vector<Caption> read_humanml3d_captions(const std::string& path);
 
 std::vector<MotionClip> load_humanml3d(const std::string& root, const LoadOptions& options = {});
 std::vector<MotionClip> load_interhuman(const std::string& root, const LoadOptions& options = {});
+// The frame rate a data set is stored at: 20 fps (HumanML3D) or 30 fps (InterHuman).
+float native_fps(const std::string& root);
 // Detects the format from the folder layout (new_joints/ vs motions_processed/).
 std::vector<MotionClip> load_dataset(const std::string& root, const LoadOptions& options = {});
 

@@ -15,6 +15,10 @@ namespace umf {
 // Linear interpolation of positions to a new frame rate; the duration is kept
 // (the last output frame is at or before the last input time).
 JointMotion resample(const JointMotion& motion, float target_fps);
+// Resampling that keeps bone lengths: rotations are solved on the motion's
+// median skeleton, interpolated by slerp, and posed again. Linear
+// interpolation of positions shortens bones while limbs rotate fast.
+JointMotion resample_keeping_bones(const JointMotion& motion, float target_fps);
 // Positions interpolated linearly, rotations by slerp.
 RotationMotion resample(const RotationMotion& motion, float target_fps);
 

@@ -35,6 +35,11 @@ add_library(umf_model
   src/model/pflow.cpp
   src/model/sflow.cpp
   src/model/model_file.cpp
+  src/model/latent_stats.cpp
+  src/model/trainer.cpp
+  src/model/generator.cpp
 )
 target_include_directories(umf_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(umf_model PUBLIC umf_core ${TORCH_LIBRARIES})
+# Where `umf generate` finds the embedded default model when no --model is given.
+target_compile_definitions(umf_model PRIVATE UMF_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/samples/models/umf-default.umf")

@@ -6,5 +6,7 @@ add_executable(umf
   cmd_data_check.cpp
   progress_bar.cpp
   cmd_data_bvh.cpp
+  cmd_train.cpp
+  cmd_generate.cpp
 )
-target_link_libraries(umf PRIVATE umf_core umf_retarget CLI11::CLI11)
+target_link_libraries(umf PRIVATE umf_model umf_core umf_retarget CLI11::CLI11)

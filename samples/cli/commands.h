@@ -13,6 +13,11 @@ constexpr int kExitUsage = 2;       // bad arguments
 constexpr int kExitDataError = 3;   // unreadable or malformed input file
 constexpr int kExitFailed = 4;      // the work itself failed (e.g. checks did not pass)
 
+// `umf train ...` (cmd_train.cpp)
+void add_train_command(CLI::App& app);
+// `umf generate ...` (cmd_generate.cpp)
+void add_generate_command(CLI::App& app);
+
 // `umf data ...`: creates the group and the commands below inside it.
 void add_data_commands(CLI::App& app);
 // `umf data synth --out DIR --seed S ...` (cmd_data_synth.cpp)

@@ -10,6 +10,8 @@
 int main(int argc, char** argv) {
   CLI::App app{"umf - Unified Motion Flow: text to motion for N people"};
   app.require_subcommand(1);
+  umf::cli::add_generate_command(app);
+  umf::cli::add_train_command(app);
   umf::cli::add_data_commands(app);
   try {
     app.parse(argc, argv);

@@ -218,6 +218,81 @@ TEST(Choreography, NamedLimbDoesTheAction) {
   }
 }
 
+
+// Interior angle at b of the segment chain a-b-c (pi for a straight limb).
+float joint_angle(const glm::vec3& a, const glm::vec3& b, const glm::vec3& c) {
+  glm::vec3 u = glm::normalize(a - b), v = glm::normalize(c - b);
+  return std::acos(std::clamp(glm::dot(u, v), -1.0f, 1.0f));
+}
+
+constexpr float kDegree = 3.14159265f / 180.0f;
+
+TEST(Choreography, BowingArmsHangDownInsteadOfTurningWithTheChest) {
+  int checked = 0;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    const SingleClip& clip = clip_of("bow", seed);
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    JointMotion j = forward_kinematics(clip.motion);
+    // The deepest moment of the bow: the head furthest below its start.
+    int deepest = 0;
+    for (int t = 0; t < j.num_frames(); ++t)
+      if (j.frames[t][kHead].y < j.frames[deepest][kHead].y) deepest = t;
+    const auto& f = j.frames[deepest];
+    ASSERT_LT(f[kHead].y, j.frames[0][kHead].y - 0.05f) << "no visible bow";
+    const float arm = clip.motion.skeleton.bone_length(kLeftElbow) + clip.motion.skeleton.bone_length(kLeftWrist);
+    const glm::vec3 forward = facing_direction(j.frames[0]);
+    for (int i = 0; i < 2; ++i) {
+      if (i == 1 && clip.segments[0].side == "right") continue;  // that hand rests on the chest
+      int shoulder = i ? kRightShoulder : kLeftShoulder, wrist = i ? kRightWrist : kLeftWrist;
+      glm::vec3 d = f[wrist] - f[shoulder];
+      // Hanging: well below the shoulder and not swung back behind the body.
+      EXPECT_LT(d.y, -0.8f * arm) << "wrist " << i;
+      EXPECT_GT(glm::dot(d, forward), -0.1f) << "wrist " << i;
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 12);
+}
+
+TEST(Choreography, KickStraightensTheKickingLeg) {
+  int checked = 0;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    const SingleClip& clip = clip_of("kick", seed);
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    JointMotion j = forward_kinematics(clip.motion);
+    const bool left = clip.segments[0].side == "left";
+    const int hip = left ? kLeftHip : kRightHip, knee = left ? kLeftKnee : kRightKnee, ankle = left ? kLeftAnkle : kRightAnkle;
+    const glm::vec3 forward = facing_direction(j.frames[0]);
+    float straightest = 0.0f, reach = 0.0f;
+    for (const auto& f : j.frames) {
+      if (f[ankle].y < 0.3f) continue;  // only while the foot is up
+      straightest = std::max(straightest, joint_angle(f[hip], f[knee], f[ankle]));
+      reach = std::max(reach, glm::dot(f[ankle] - f[hip], forward));
+    }
+    // A front kick extends the leg forward, not only lifts the knee.
+    EXPECT_GT(straightest, 155.0f * kDegree);
+    EXPECT_GT(reach, 0.6f * (clip.motion.skeleton.bone_length(kLeftKnee) + clip.motion.skeleton.bone_length(kLeftAnkle)));
+    ++checked;
+  }
+  EXPECT_EQ(checked, 8);
+}
+
+TEST(Choreography, LyingDownStretchesTheLegs) {
+  for (uint64_t seed = 1; seed <= 6; ++seed) {
+    const SingleClip& clip = clip_of("lie down", seed);
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    JointMotion j = forward_kinematics(clip.motion);
+    const auto& f = j.frames.back();
+    ASSERT_LT(f[kPelvis].y, 0.25f);
+    for (int i = 0; i < 2; ++i) {
+      int hip = i ? kRightHip : kLeftHip, knee = i ? kRightKnee : kLeftKnee, ankle = i ? kRightAnkle : kLeftAnkle;
+      EXPECT_GT(joint_angle(f[hip], f[knee], f[ankle]), 155.0f * kDegree) << "leg " << i;
+      EXPECT_LT(f[knee].y, 0.3f) << "knee raised, leg " << i;
+      EXPECT_LT(f[ankle].y, 0.15f) << "leg " << i;
+    }
+  }
+}
+
 TEST(Choreography, SameSeedSameClip) {
   SingleClip a = generate_single_clip(77), b = generate_single_clip(77), c = generate_single_clip(78);
   ASSERT_EQ(a.motion.num_frames(), b.motion.num_frames());
@@ -277,6 +352,25 @@ TEST(Choreography, ShakeHandsBringsRightHandsTogether) {
     EXPECT_LT(closest, 0.10f) << "seed " << seed;
     EXPECT_GT(left_closest, 0.25f) << "seed " << seed;
     EXPECT_TRUE(mentions(scene.captions, "shake"));
+  }
+}
+
+
+TEST(Choreography, HelpUpJoinsTheHandsBeforePulling) {
+  for (uint64_t seed = 1; seed < 16; ++seed) {
+    PairScene scene = generate_pair_scene(seed, 30.0f, "help up");
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    JointMotion a = forward_kinematics(scene.people[0]), b = forward_kinematics(scene.people[1]);
+    // Frames in which the seated person is still low, before being pulled up.
+    float closest = 1e9f;
+    int seated = 0;
+    for (int t = 0; t < a.num_frames(); ++t) {
+      if (b.frames[t][kPelvis].y > 0.3f) continue;
+      ++seated;
+      closest = std::min(closest, glm::length(a.frames[t][kRightWrist] - b.frames[t][kRightWrist]));
+    }
+    ASSERT_GT(seated, 30);
+    EXPECT_LT(closest, 0.12f);
   }
 }
 

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -28,7 +29,10 @@ double median_ms(F f, int runs = 20) {
 }  // namespace
 
 TEST(ModelBench, DISABLED_DefaultSmallStepTimes) {
-  torch::set_num_threads(2);
+  // UMF_BENCH_THREADS overrides the default of 2 threads.
+  const char* threads = std::getenv("UMF_BENCH_THREADS");
+  torch::set_num_threads(threads ? std::atoi(threads) : 2);
+  std::printf("threads: %d\n", torch::get_num_threads());
   torch::manual_seed(0);
   auto c = UmfConfig::default_small();
   UmfModel m(c);

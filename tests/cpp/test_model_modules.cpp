@@ -321,6 +321,9 @@ TEST_F(FlowTest, SFlowPathsStartAtTheContext) {
 TEST_F(FlowTest, TinySFlowLearnsAFixedOffsetReaction) {
   auto c = tiny_config();
   c.text_dropout = 0.0;
+  // Both paths train; at lambda_recon = 1 the context path's irreducible variance (C - eps is
+  // not predictable from pure noise) dominates this tiny network's 600 steps.
+  c.lambda_recon = 0.1;
   SFlow sflow(c);
   TextEncoder text(c);
   auto vocab = Vocabulary::build({"the second person mirrors the first"});

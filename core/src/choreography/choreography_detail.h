@@ -109,6 +109,9 @@ glm::quat yaw_quat(float yaw);
 Pose stand_pose(const Body& body);
 // Arm hanging beside the body (chest frame, relative to the shoulder).
 glm::vec3 hanging_wrist(const Body& body);
+// The same hanging arm for a chest pitched forward by chest_pitch radians
+// (pelvis tilt plus spine bend): the wrist target that still points down.
+glm::vec3 hanging_wrist(const Body& body, float chest_pitch);
 
 // Two-bone IK: given the chain root position and its parent's global
 // rotation, the two rest offsets (root->mid, mid->end), the end target and a

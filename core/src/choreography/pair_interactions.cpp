@@ -417,7 +417,9 @@ PairScene generate_pair_scene(uint64_t seed, float fps, const std::string& inter
     squat.pelvis_tilt.x = 0.45f;
     squat.spine.x = 0.2f;
     Pose up = stand_pose(B);
-    float low = 0.62f, high = 0.5f * (A.shoulder_height + B.shoulder_height) - 0.45f;
+    // The hands meet where both can reach: above the seated person's
+    // shoulder line and within the helper's arm when bent over it.
+    float low = 0.85f, high = 0.5f * (A.shoulder_height + B.shoulder_height) - 0.45f;
     float meet = 0.5f * feet_gap + 0.2f;
     auto hand = [=](float t, float t_up, float t_done) {
       float u = std::clamp((t - t_up) / (t_done - t_up), 0.0f, 1.0f);
@@ -434,9 +436,12 @@ PairScene generate_pair_scene(uint64_t seed, float fps, const std::string& inter
       p.arm[kRight].reach = {0.0f, hand(t, t_up, t_done), meet - 0.02f};
       p.arm[kRight].reach_weight = w;
       p.arm[kRight].pole = {0.5f, -1.0f, -0.3f};
-      p.spine.x = w * (0.2f + 0.4f * bend);
-      p.pelvis.y -= w * 0.12f * bend;
-      p.pelvis.z -= w * 0.08f * bend;
+      p.spine.x = w * (0.25f + 0.55f * bend);
+      p.pelvis_tilt.x = w * 0.15f * bend;
+      p.pelvis.y -= w * 0.2f * bend;
+      p.pelvis.z -= w * 0.12f * bend;
+      // The free arm hangs down rather than swinging back with the bent chest.
+      p.arm[kLeft].wrist = hanging_wrist(A, p.spine.x + p.pelvis_tilt.x);
       return p;
     }));
     b.timeline.actions.push_back(custom("help up", d, [=](float t) {

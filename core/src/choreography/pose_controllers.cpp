@@ -142,6 +142,12 @@ Pose blend(const Pose& a, const Pose& b, float w) {
 
 glm::vec3 hanging_wrist(const Body& body) { return {0.07f, -0.955f * body.arm, 0.04f}; }
 
+glm::vec3 hanging_wrist(const Body& body, float chest_pitch) {
+  // The chest pitches by chest_pitch about +X; undoing that turn keeps the
+  // wrist target pointing at the ground in the heading frame.
+  return glm::angleAxis(-chest_pitch, glm::vec3(1, 0, 0)) * hanging_wrist(body);
+}
+
 Pose stand_pose(const Body& body) {
   Pose p;
   p.pelvis = {0.0f, body.pelvis_height - 0.012f, 0.0f};

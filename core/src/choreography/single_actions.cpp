@@ -499,8 +499,13 @@ Action posture_action(const std::string& name, const Body& body, Rng& rng, const
                    "lowers to the ground, sits, and stands up again", "sits down and gets back up"};
     } else {
       Pose lie = stand;
-      lie.pelvis = {0.0f, 0.11f, -(0.9f * body.leg + 0.09f)};
+      // Lying flat: the pelvis goes back far enough that the legs lie nearly
+      // straight (knees about 165 degrees) from the hips to the planted heels.
       lie.pelvis_tilt.x = -1.45f;
+      const glm::vec3 hip = euler_quat(lie.pelvis_tilt) * body.skeleton.offsets[kLeftHip];
+      const float straight = 0.985f * (body.thigh + body.shin);
+      const float rise = 0.11f + hip.y - stand.leg[kLeft].ankle.y;
+      lie.pelvis = {0.0f, 0.11f, stand.leg[kLeft].ankle.z - hip.z - std::sqrt(std::max(0.0f, straight * straight - rise * rise))};
       lie.neck.x = 0.25f;
       for (int i = 0; i < 2; ++i) lie.arm[i].wrist = {0.1f, -0.93f * body.arm, 0.04f};
       keys.push_back({t += 1.2f, lie});
@@ -551,10 +556,17 @@ Action posture_action(const std::string& name, const Body& body, Rng& rng, const
     float height = rng.uniform(0.45f, 0.75f) * body.pelvis_height;
     chamber.leg[limb].ankle = {side_sign(limb) * body.foot_half_width, 0.6f * height, 0.25f};
     chamber.leg[limb].planted = 0.0f;
-    extend.leg[limb].ankle = {side_sign(limb) * body.foot_half_width, height, 0.55f * body.leg};
+    // The extended kick straightens the leg: the ankle goes nearly a full leg
+    // length from the hip (whose height follows the guard stance and the lean
+    // back), so the knee opens to about 165 degrees at the top of the kick.
+    extend.pelvis_tilt.x = -0.2f;
+    const glm::vec3 hip = glm::vec3(extend.pelvis.x, extend.pelvis.y, extend.pelvis.z) +
+                          euler_quat(extend.pelvis_tilt) * body.skeleton.offsets[limb == kLeft ? kLeftHip : kRightHip];
+    const float straight = 0.99f * (body.thigh + body.shin), rise = std::max(0.0f, hip.y - height);
+    const float ahead = std::sqrt(std::max(0.04f, straight * straight - rise * rise));
+    extend.leg[limb].ankle = {side_sign(limb) * body.foot_half_width, height, hip.z + ahead};
     extend.leg[limb].planted = 0.0f;
     extend.leg[limb].foot_pitch = 0.5f;
-    extend.pelvis_tilt.x = -0.2f;
     Pose back = chamber;
     float t = 0.0f;
     keys = {{t, stand}, {t += 0.5f, guard}, {t += 0.3f, chamber}, {t += 0.18f, extend}, {t += 0.12f, extend},
@@ -659,6 +671,8 @@ Action make_bow(const Body& body, Rng& rng, float duration, float depth) {
   bow.pelvis_tilt.x = 0.35f * depth;
   bow.pelvis.z = -0.06f * depth;
   bow.neck.x = 0.15f;
+  // The arms hang down with gravity instead of turning with the chest.
+  for (int i = 0; i < 2; ++i) bow.arm[i].wrist = hanging_wrist(body, bow.pelvis_tilt.x + bow.spine.x);
   bool hand_on_chest = rng.chance(0.25f);
   if (hand_on_chest) bow.arm[kRight].wrist = {-0.12f, -0.3f, 0.22f};
   float down = 0.25f * duration, hold = 0.25f * duration;

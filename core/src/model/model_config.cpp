@@ -9,7 +9,7 @@ namespace umf {
 // Every serialised field, in one list, so that writing and reading cannot drift apart.
 #define UMF_CONFIG_FIELDS(X)                                                              \
   X(feature_dim) X(fps) X(max_frames) X(vae_hidden) X(vae_layers) X(vae_heads) X(vae_ff)  \
-  X(vae_norm_first) X(vae_dropout) X(latent_tokens) X(latent_dim) X(lambda_kl)            \
+  X(vae_norm_first) X(vae_dropout) X(vae_frame_patch) X(latent_tokens) X(latent_dim) X(lambda_kl)            \
   X(lambda_velocity) X(lambda_foot) X(lambda_bone) X(vocab_size) X(text_width)            \
   X(text_layers) X(text_heads) X(text_ff) X(text_max_len) X(flow_width) X(pflow_layers)   \
   X(sflow_layers) X(flow_heads) X(flow_ff) X(flow_dropout) X(num_datasets)                \
@@ -59,6 +59,7 @@ void UmfConfig::validate() const {
   require(adapter_heads > 0 && adapter_width % adapter_heads == 0, "adapter_width must be divisible by adapter_heads");
   require(num_datasets >= 1 && max_agents >= 2, "num_datasets >= 1 and max_agents >= 2");
   require(pyramid_stages >= 1, "pyramid_stages must be at least 1");
+  require(vae_frame_patch >= 1 && vae_frame_patch <= 16, "vae_frame_patch must lie in [1, 16]");
   require(grid_side() % (1 << (pyramid_stages - 1)) == 0,
           "the token grid side must be divisible by 2^(pyramid_stages - 1)");
   require(gamma < 0.0 && gamma > -1.0 / 3.0, "gamma must lie in (-1/3, 0) so the jump covariance is positive definite");
@@ -68,7 +69,15 @@ void UmfConfig::validate() const {
   require(text_dropout >= 0.0 && text_dropout < 1.0, "text_dropout must lie in [0, 1)");
 }
 
-UmfConfig UmfConfig::default_small() { return UmfConfig{}; }
+UmfConfig UmfConfig::default_small() {
+  // CPU budget: 20 fps (HumanML3D's own rate) and 4 frames per VAE token cut
+  // the VAE's sequence to a fifth of 30 fps frame-per-token for 10 s clips.
+  UmfConfig c;
+  c.fps = 20.0f;
+  c.max_frames = 200;
+  c.vae_frame_patch = 4;
+  return c;
+}
 
 UmfConfig UmfConfig::paper() {
   UmfConfig c;

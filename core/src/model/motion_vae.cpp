@@ -13,18 +13,24 @@ FeatureNorm FeatureNorm::from(const NormalizationStats& stats) {
 
 FeatureNorm FeatureNorm::identity(int dim) { return {torch::zeros({dim}), torch::ones({dim})}; }
 
-MotionVaeImpl::MotionVaeImpl(const UmfConfig& c) : tokens(c.latent_tokens), max_frames(c.max_frames) {
+namespace {
+int64_t patches(int64_t frames, int patch) { return (frames + patch - 1) / patch; }
+}  // namespace
+
+MotionVaeImpl::MotionVaeImpl(const UmfConfig& c)
+    : tokens(c.latent_tokens), max_frames(c.max_frames), patch(c.vae_frame_patch) {
   const int h = c.vae_hidden;
-  skel_embed = register_module("skel_embed", torch::nn::Linear(c.feature_dim, h));
+  const int64_t max_patches = patches(max_frames, patch);
+  skel_embed = register_module("skel_embed", torch::nn::Linear(c.feature_dim * patch, h));
   dist_tokens = register_parameter("dist_tokens", torch::randn({2 * tokens, h}) * 0.02);
-  enc_pos = register_parameter("enc_pos", torch::randn({2 * tokens + max_frames, h}) * 0.02);
+  enc_pos = register_parameter("enc_pos", torch::randn({2 * tokens + max_patches, h}) * 0.02);
   TransformerOptions o{h, c.vae_heads, c.vae_ff, c.vae_dropout, c.vae_norm_first};
   encoder = register_module("encoder", SkipTransformer(o, c.vae_layers));
   adapter_in = register_module("adapter_in", torch::nn::Linear(h, c.latent_dim));
   adapter_out = register_module("adapter_out", torch::nn::Linear(c.latent_dim, h));
-  dec_pos = register_parameter("dec_pos", torch::randn({tokens + max_frames, h}) * 0.02);
+  dec_pos = register_parameter("dec_pos", torch::randn({tokens + max_patches, h}) * 0.02);
   decoder = register_module("decoder", SkipTransformer(o, c.vae_layers));
-  final = register_module("final", torch::nn::Linear(h, c.feature_dim));
+  final = register_module("final", torch::nn::Linear(h, c.feature_dim * patch));
 }
 
 namespace {
@@ -37,15 +43,29 @@ torch::Tensor with_prefix(const torch::Tensor& valid, int64_t B, int64_t prefix,
   if (!valid.defined()) return {};
   return torch::cat({torch::ones({B, prefix}, torch::kBool), valid.to(torch::kBool).view({B, T})}, 1);
 }
+// Frame mask [B, T] -> token mask [B, ceil(T / patch)]: a token is real when any of its frames is.
+torch::Tensor patch_valid(const torch::Tensor& valid, int64_t B, int64_t T, int patch) {
+  if (!valid.defined() || patch == 1) return valid;
+  const int64_t n = patches(T, patch);
+  auto padded = torch::zeros({B, n * patch}, torch::kBool);
+  padded.slice(1, 0, T).copy_(valid.to(torch::kBool).view({B, T}));
+  return padded.view({B, n, patch}).any(-1);
+}
 }  // namespace
 
 VaeEncoding MotionVaeImpl::encode(const torch::Tensor& x, const torch::Tensor& valid) {
-  // x: [B, T, 262] -> seq: [B, 2p + T, h]
-  const int64_t B = x.size(0), T = x.size(1);
+  // x: [B, T, 262] -> frames grouped by `patch`: [B, n, patch * 262] -> seq: [B, 2p + n, h]
+  const int64_t B = x.size(0), T = x.size(1), D = x.size(2), n = patches(T, patch);
   check_frames(T, max_frames);
-  auto seq = torch::cat({dist_tokens.unsqueeze(0).expand({B, -1, -1}), skel_embed->forward(x)}, 1);
-  seq = seq + enc_pos.slice(0, 0, 2 * tokens + T).unsqueeze(0);
-  seq = encoder->forward(seq, with_prefix(valid, B, 2 * tokens, T));
+  auto grouped = x;
+  if (patch > 1) {
+    grouped = torch::zeros({B, n * patch, D}, x.options());
+    grouped.slice(1, 0, T).copy_(valid.defined() ? x * valid.to(x.dtype()).view({B, T, 1}) : x);
+    grouped = grouped.view({B, n, patch * D});
+  }
+  auto seq = torch::cat({dist_tokens.unsqueeze(0).expand({B, -1, -1}), skel_embed->forward(grouped)}, 1);
+  seq = seq + enc_pos.slice(0, 0, 2 * tokens + n).unsqueeze(0);
+  seq = encoder->forward(seq, with_prefix(patch_valid(valid, B, T, patch), B, 2 * tokens, n));
   // dist: [B, 2p, h] -> [B, 2p, r]
   auto dist = adapter_in->forward(seq.slice(1, 0, 2 * tokens));
   return {dist.slice(1, 0, tokens), dist.slice(1, tokens, 2 * tokens)};
@@ -58,14 +78,16 @@ torch::Tensor MotionVaeImpl::reparameterize(const VaeEncoding& e, c10::optional<
 }
 
 torch::Tensor MotionVaeImpl::decode(const torch::Tensor& z, int64_t frames, const torch::Tensor& valid) {
-  // z: [B, p, r] -> seq: [B, p + T, h] -> out: [B, T, 262]
-  const int64_t B = z.size(0), h = dec_pos.size(1);
+  // z: [B, p, r] -> seq: [B, p + n, h] -> [B, n, patch * 262] -> out: [B, T, 262]
+  const int64_t B = z.size(0), h = dec_pos.size(1), n = patches(frames, patch);
   check_frames(frames, max_frames);
   TORCH_CHECK(z.dim() == 3 && z.size(1) == tokens, "VAE decode: z must be [B, p, r]");
-  auto queries = torch::zeros({B, frames, h}, z.options());
-  auto seq = torch::cat({adapter_out->forward(z), queries}, 1) + dec_pos.slice(0, 0, tokens + frames).unsqueeze(0);
-  seq = decoder->forward(seq, with_prefix(valid, B, tokens, frames));
-  return final->forward(seq.slice(1, tokens, tokens + frames));
+  auto queries = torch::zeros({B, n, h}, z.options());
+  auto seq = torch::cat({adapter_out->forward(z), queries}, 1) + dec_pos.slice(0, 0, tokens + n).unsqueeze(0);
+  seq = decoder->forward(seq, with_prefix(patch_valid(valid, B, frames, patch), B, tokens, n));
+  auto out = final->forward(seq.slice(1, tokens, tokens + n));
+  if (patch == 1) return out;
+  return out.reshape({B, n * patch, out.size(2) / patch}).slice(1, 0, frames);
 }
 
 VaeOutput MotionVaeImpl::forward(const torch::Tensor& x, const torch::Tensor& valid, c10::optional<at::Generator> gen) {

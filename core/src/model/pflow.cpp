@@ -39,12 +39,30 @@ torch::Tensor PFlowImpl::sample(const TextCondition& cond_pair, const torch::Ten
     throw InvalidArgument("P-Flow: " + std::to_string(o.steps.size()) + " step budgets for " + std::to_string(K) +
                           " pyramid stages");
   const int64_t B = dataset.size(0), r = config.latent_dim;
+  bool full_resolution_only = K > 1;
+  for (int k = 0; k + 1 < K; ++k) full_resolution_only = full_resolution_only && o.steps[k] == 0;
+  if (full_resolution_only) {
+    // Budgets like 0,50: no pyramid, the full-resolution stage integrated from
+    // pure noise over all of [0, 1] (the comparison of the paper's Table 4).
+    const int k = K - 1;
+    auto z = torch::randn({B, schedule.tokens(k), r}, o.generator, torch::kFloat);
+    VelocityField field = [&](const torch::Tensor& x, double t) {
+      if (o.after_evaluation) o.after_evaluation();
+      // The stage was trained on d z / d t' over its window; rescale to absolute time.
+      return denoiser_velocity(denoiser, x, t, dataset, cond_pair, o.guidance, k) /
+             (schedule.end(k) - schedule.start(k));
+    };
+    return integrate(o.method, field, z, 0.0, 1.0, o.steps[k]);
+  }
+  for (int k = 0; k < K; ++k)
+    if (o.steps[k] < 1) throw InvalidArgument("P-Flow: every pyramid stage needs at least one step");
   auto z = torch::randn({B, schedule.tokens(0), r}, o.generator, torch::kFloat);
   for (int k = 0; k < K; ++k) {
     if (k > 0) z = schedule.jump(z, k, o.generator);
     const double s = schedule.start(k), e = schedule.end(k);
     // The network predicts d z / d t' (t' rescaled to [0, 1] in the stage); it sees absolute t.
     VelocityField field = [&](const torch::Tensor& x, double tr) {
+      if (o.after_evaluation) o.after_evaluation();
       return denoiser_velocity(denoiser, x, s + tr * (e - s), dataset, cond_pair, o.guidance, k);
     };
     z = integrate(o.method, field, z, 0.0, 1.0, o.steps[k]);

@@ -81,6 +81,7 @@ torch::Tensor SFlowImpl::sample(const torch::Tensor& prev, const TextCondition& 
   if (o.steps.size() != 1) throw InvalidArgument("S-Flow: one step budget (T_S) expected");
   auto C = context(prev);
   VelocityField field = [&](const torch::Tensor& x, double t) {
+    if (o.after_evaluation) o.after_evaluation();
     return denoiser_velocity(denoiser, x, t, dataset, cond_pair, o.guidance, level);
   };
   return integrate(o.method, field, C, 0.0, 1.0, o.steps[0]);

@@ -26,6 +26,7 @@ struct UmfConfig {
   int vae_ff = 512;
   bool vae_norm_first = true; // pre-norm blocks; false = post-norm as MLD
   double vae_dropout = 0.1;
+  int vae_frame_patch = 1;    // consecutive frames per VAE token (1 = one token per frame)
   int latent_tokens = 16;     // p, laid out as a square grid (16 = 4 x 4)
   int latent_dim = 32;        // r
   double lambda_kl = 1e-4;

@@ -47,7 +47,7 @@ struct MotionVaeImpl : torch::nn::Module {
   // Encode, sample z (the mean when not training), decode.
   VaeOutput forward(const torch::Tensor& x, const torch::Tensor& valid, c10::optional<at::Generator> gen = c10::nullopt);
 
-  int tokens, max_frames;
+  int tokens, max_frames, patch;  // patch: frames per encoder/decoder token
   torch::nn::Linear skel_embed{nullptr}, adapter_in{nullptr}, adapter_out{nullptr}, final{nullptr};
   torch::Tensor dist_tokens, enc_pos, dec_pos;
   SkipTransformer encoder{nullptr}, decoder{nullptr};

@@ -6,6 +6,8 @@
 // Checkpoint names: denoiser.*
 #pragma once
 
+#include <functional>
+
 #include <vector>
 
 #include <torch/torch.h>
@@ -27,6 +29,8 @@ struct FlowSampleOptions {
   double guidance = 3.0;       // 1 = conditional branch only
   Integrator method = Integrator::kEuler;
   c10::optional<at::Generator> generator;
+  // Called before every evaluation of the velocity field (progress, cancel by throwing).
+  std::function<void()> after_evaluation;
 };
 
 struct PFlowImpl : torch::nn::Module {

@@ -1,0 +1,69 @@
+// Training of the whole UMF model on data sets in the HumanML3D / InterHuman
+// formats, stage by stage: the motion VAE, then P-Flow (with the text
+// encoder) on single-person and multi-person latents, then S-Flow on pairs.
+// AdamW with linear warm-up and cosine decay; one checkpoint file (model,
+// optimizer and position) written atomically; resuming continues exactly,
+// because every batch and every dropout mask is drawn from (seed, stage, step).
+//
+// Torch-free header: the CLI includes it without libtorch.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "umf/model/model_config.h"
+
+namespace umf {
+
+struct TrainProgress {
+  std::string stage;   // "load", "vae", "latents", "pflow", "sflow"
+  int step = 0;
+  int total = 0;
+  double loss = 0.0;
+  std::vector<std::pair<std::string, double>> terms;
+  double learning_rate = 0.0;
+  double elapsed_seconds = 0.0;
+};
+
+struct TrainOptions {
+  // Data-set folders (HumanML3D or InterHuman layout) or corpus folders that
+  // hold humanml3d/ and interhuman/. Single-person sets get data-set token 0,
+  // multi-person sets token 1.
+  std::vector<std::string> data;
+  std::string work_dir;      // checkpoint.pt and loss_<stage>.csv
+  std::string out;           // the finished model file
+  std::vector<std::string> stages = {"vae", "pflow", "sflow"};
+  UmfConfig config = UmfConfig::default_small();
+  int vae_steps = 4000, pflow_steps = 6000, sflow_steps = 4000;
+  int vae_batch = 32, flow_batch = 64;
+  double vae_lr = 2e-4, flow_lr = 2e-4;
+  double weight_decay = 0.01;
+  int warmup_steps = 200;
+  int min_frames = 40;       // shortest VAE training window
+  int checkpoint_every = 200;
+  bool resume = false;
+  uint64_t seed = 1;
+  int threads = 2;
+  int max_clips = -1;        // per data set, for quick runs
+  std::string wordnet_dir = "/usr/share/wordnet";  // empty: no vocabulary widening
+  std::function<void(const TrainProgress&)> progress;
+  // When set and true the run writes its checkpoint and returns early.
+  const std::atomic<bool>* stop = nullptr;
+};
+
+struct TrainSummary {
+  bool finished = false;     // every requested stage ran all its steps
+  std::vector<std::pair<std::string, int>> steps_done;
+  std::vector<std::pair<std::string, double>> final_losses;
+  double seconds = 0.0;
+};
+
+// Throws InvalidArgument for bad options (no data, unknown stage, a work
+// folder holding a checkpoint without resume) and DataError for bad data.
+TrainSummary train_model(const TrainOptions& options);
+
+}  // namespace umf

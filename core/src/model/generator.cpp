@@ -1,0 +1,199 @@
+// The Generator facade: Algorithm 1 of the paper on a loaded model file.
+#include "umf/generator.h"
+
+#include <cctype>
+#include <cmath>
+#include <cstdlib>
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <torch/torch.h>
+
+#include "umf/core/features.h"
+#include "umf/core/wordnet.h"
+#include "umf/model/latent_stats.h"
+#include "umf/model/model_file.h"
+
+#ifndef UMF_DEFAULT_MODEL
+#define UMF_DEFAULT_MODEL "samples/models/umf-default.umf"
+#endif
+
+namespace umf {
+namespace {
+
+class ModelGenerator : public Generator {
+ public:
+  ModelGenerator(LoadedModel loaded, std::string path) : m_(std::move(loaded)), path_(std::move(path)) {
+    const auto& training = m_.metadata.training;
+    if (!training.contains("latents")) throw DataError(path_, "model file has no latent statistics (it was never trained)");
+    try {
+      latents_ = LatentStats::from_json(training.at("latents"));
+    } catch (const nlohmann::json::exception& e) {
+      throw DataError(path_, std::string("malformed latent statistics: ") + e.what());
+    }
+    if (static_cast<int>(latents_.mean.size()) != m_.metadata.config.latent_dim)
+      throw DataError(path_, "latent statistics do not match the latent size");
+    m_.model->eval();
+  }
+
+  ModelInfo info() const override {
+    const auto& c = m_.metadata.config;
+    ModelInfo i;
+    i.name = path_;
+    i.fps = c.fps;
+    i.min_seconds = 1.0f;
+    i.max_seconds = static_cast<float>(c.max_frames) / c.fps;
+    i.max_agents = c.max_agents;
+    int64_t n = 0;
+    for (const auto& p : m_.model->parameters()) n += p.numel();
+    i.parameters = n;
+    i.description = m_.metadata.trained ? "trained UMF model" : "UMF model with untrained stages";
+    return i;
+  }
+
+  std::vector<std::string> unknown_words(const std::string& prompt) const override {
+    return m_.metadata.vocabulary.encode(normalized_prompt(prompt), m_.metadata.config.text_max_len).unknown_words;
+  }
+
+  Scene generate(const GenerateParams& p) override {
+    const ModelInfo mi = info();
+    validate(p, mi);
+    const auto& c = m_.metadata.config;
+    if (p.threads > 0) torch::set_num_threads(p.threads);
+    torch::InferenceMode inference;
+    auto gen = at::make_generator<at::CPUGeneratorImpl>(p.seed);
+
+    const int frames = static_cast<int>(std::lround(p.seconds * c.fps));
+    const std::string text = normalized_prompt(p.prompt);
+    auto encoded = m_.metadata.vocabulary.encode(text, c.text_max_len);
+    auto ids = batch_token_ids({encoded.ids});
+
+    // Progress counts field evaluations: P-Flow, then N - 1 S-Flow passes, then the decode.
+    const int rk = p.use_rk4 ? 4 : 1;
+    const double pflow_evals = rk * (p.pflow_low_steps + p.pflow_high_steps);
+    const double sflow_evals = rk * p.sflow_steps * (p.agents - 1);
+    const double total = pflow_evals + sflow_evals + 1.0;
+    double done = 0.0;
+    std::string stage = "P-Flow";
+    auto tick = [&]() {
+      if (p.cancel && p.cancel->load()) throw Cancelled();
+      done += 1.0;
+      if (p.progress) p.progress(static_cast<float>(done / total), stage);
+    };
+
+    auto cond = m_.model->text->forward(ids);
+    const bool guided = p.guidance != 1.0f;
+    TextCondition cond_pair = guided ? cat_conditions(cond, m_.model->text->empty(1)) : cond;
+    // A single person was learnt from single-person data, a group's first person from multi-person data.
+    auto dataset = torch::full({1}, p.agents == 1 ? 0 : 1, torch::kLong);
+
+    FlowSampleOptions po;
+    po.guidance = p.guidance;
+    po.method = p.use_rk4 ? Integrator::kRk4 : Integrator::kEuler;
+    po.generator = gen;
+    po.after_evaluation = tick;
+    const int K = c.pyramid_stages;
+    if (K == 1) po.steps = {p.pflow_low_steps + p.pflow_high_steps};
+    else {
+      po.steps.assign(K, 0);
+      po.steps[K - 1] = p.pflow_high_steps;
+      // Low-resolution steps are shared out over the coarser stages.
+      for (int k = 0; k < K - 1; ++k) po.steps[k] = p.pflow_low_steps / (K - 1) + (k < p.pflow_low_steps % (K - 1));
+    }
+    std::vector<torch::Tensor> generated = {m_.model->pflow->sample(cond_pair, dataset, po)};  // [1, p, r]
+
+    stage = "S-Flow";
+    FlowSampleOptions so = po;
+    so.steps = {p.sflow_steps};
+    for (int i = 1; i < p.agents; ++i) {
+      auto prev = torch::stack(generated, 1);  // [1, i, p, r]
+      generated.push_back(m_.model->sflow->sample(prev, cond_pair, dataset, so));
+    }
+
+    stage = "decode";
+    tick();
+    auto z = latents_.denormalize(torch::cat(generated, 0));  // [N, p, r]
+    auto decoded = m_.model->vae->decode(z, frames);           // [N, T, 262] normalised
+    auto features = FeatureNorm::from(m_.metadata.stats).denormalize(decoded).contiguous();
+
+    Scene scene;
+    scene.fps = c.fps;
+    scene.prompt = p.prompt;
+    scene.seed = p.seed;
+    scene.model = path_;
+    scene.unknown_words = encoded.unknown_words;
+    for (int a = 0; a < p.agents; ++a) {
+      FloatArray f;
+      f.shape = {frames, c.feature_dim};
+      auto t = features[a];
+      f.data.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
+      AgentMotion agent;
+      agent.name = "agent_" + std::to_string(a + 1);
+      agent.joints = positions_from_features(f, c.fps);
+      agent.rotations = rotations_from_features(f);
+      for (int64_t r = 0; r < f.rows(); ++r) {
+        const float* row = f.row(r) + kContactsOffset;
+        agent.contacts.push_back({row[0] > 0.5f ? 1.0f : 0.0f, row[1] > 0.5f ? 1.0f : 0.0f,
+                                  row[2] > 0.5f ? 1.0f : 0.0f, row[3] > 0.5f ? 1.0f : 0.0f});
+      }
+      scene.agents.push_back(std::move(agent));
+    }
+    if (p.progress) p.progress(1.0f, "done");
+    return scene;
+  }
+
+ private:
+  // Words the vocabulary lacks are replaced by a known base form when one
+  // exists ("waving" -> "wave"); the rest stay and are reported as unknown.
+  std::string normalized_prompt(const std::string& prompt) const {
+    const auto& vocab = m_.metadata.vocabulary;
+    std::string out;
+    for (const auto& w : Vocabulary::split(prompt)) {
+      std::string word = w;
+      if (!vocab.contains(word) && std::isalpha(static_cast<unsigned char>(word[0])))
+        for (const auto& base : candidate_base_forms(word))
+          if (vocab.contains(base)) {
+            word = base;
+            break;
+          }
+      if (!out.empty()) out += ' ';
+      out += word;
+    }
+    return out;
+  }
+
+  static void validate(const GenerateParams& p, const ModelInfo& mi) {
+    bool blank = true;
+    for (char ch : p.prompt) blank = blank && std::isspace(static_cast<unsigned char>(ch));
+    if (blank) throw InvalidArgument("the prompt is empty");
+    if (p.agents < 1 || p.agents > mi.max_agents)
+      throw InvalidArgument("agents must be between 1 and " + std::to_string(mi.max_agents) + ", got " +
+                            std::to_string(p.agents));
+    if (!(p.seconds >= mi.min_seconds && p.seconds <= mi.max_seconds))
+      throw InvalidArgument("seconds must be between " + std::to_string(mi.min_seconds).substr(0, 4) + " and " +
+                            std::to_string(mi.max_seconds).substr(0, 4) + " for this model, got " +
+                            std::to_string(p.seconds));
+    if (p.pflow_low_steps < 0 || p.pflow_high_steps < 1 || p.sflow_steps < 1)
+      throw InvalidArgument("step budgets must be positive (P-Flow low may be 0 for full resolution only)");
+    if (!(p.guidance >= 0.0f) || !std::isfinite(p.guidance))
+      throw InvalidArgument("guidance must be a non-negative number");
+  }
+
+  LoadedModel m_;
+  std::string path_;
+  LatentStats latents_;
+};
+
+}  // namespace
+
+GenerateParams default_generate_params() { return GenerateParams{}; }
+
+std::string default_model_path() {
+  const char* env = std::getenv("UMF_MODEL");
+  return env && *env ? env : UMF_DEFAULT_MODEL;
+}
+
+std::unique_ptr<Generator> Generator::load(const std::string& model_path) {
+  return std::make_unique<ModelGenerator>(load_model(model_path), model_path);
+}
+
+}  // namespace umf

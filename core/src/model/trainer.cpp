@@ -1,0 +1,562 @@
+#include "umf/model/trainer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+#include <unordered_set>
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <torch/torch.h>
+
+#include "umf/core/datasets.h"
+#include "umf/core/error.h"
+#include "umf/core/features.h"
+#include "umf/core/wordnet.h"
+#include "umf/model/latent_stats.h"
+#include "umf/model/model_file.h"
+
+namespace umf {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+const std::vector<std::string> kStageOrder = {"vae", "pflow", "sflow"};
+
+// One person's motion in one clip, normalised, ready for batching.
+struct Sequence {
+  torch::Tensor features;  // [T, 262] normalised
+  int clip = 0;
+  int person = 0;
+  int dataset = 0;         // 0 single-person, 1 multi-person
+};
+
+struct Corpus {
+  std::vector<Sequence> sequences;
+  std::vector<std::vector<std::string>> captions;   // per clip
+  std::vector<std::vector<int>> clip_sequences;     // per clip: its sequences in person order
+  NormalizationStats stats;
+};
+
+// A data-set folder, or a corpus folder holding humanml3d/ and interhuman/.
+std::vector<std::pair<std::string, int>> data_sources(const std::vector<std::string>& folders) {
+  std::vector<std::pair<std::string, int>> out;
+  for (const auto& f : folders) {
+    if (!fs::is_directory(f)) throw DataError(f, "no such data folder");
+    bool corpus = false;
+    for (const auto& [name, token] : std::vector<std::pair<std::string, int>>{{"humanml3d", 0}, {"interhuman", 1}}) {
+      if (fs::is_directory(fs::path(f) / name)) {
+        out.emplace_back((fs::path(f) / name).string(), token);
+        corpus = true;
+      }
+    }
+    if (!corpus) out.emplace_back(f, fs::is_directory(fs::path(f) / "motions_processed") ? 1 : 0);
+  }
+  return out;
+}
+
+uint64_t mix(uint64_t a, uint64_t b) {
+  // splitmix64 of a combined key: independent streams per (seed, stage, step).
+  uint64_t z = a * 0x9E3779B97F4A7C15ull + b + 0x632BE59BD9B4E019ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+uint64_t step_seed(uint64_t seed, const std::string& stage, int step) {
+  uint64_t s = seed;
+  for (char c : stage) s = mix(s, static_cast<uint64_t>(c));
+  return mix(s, static_cast<uint64_t>(step));
+}
+
+torch::Tensor to_tensor(const FloatArray& a) {
+  return torch::from_blob(const_cast<float*>(a.data.data()), {a.shape[0], a.shape[1]}, torch::kFloat32).clone();
+}
+
+Corpus load_corpus(const TrainOptions& o, const NormalizationStats* known_stats) {
+  Corpus corpus;
+  std::vector<MotionClip> clips;
+  std::vector<int> clip_dataset;
+  for (const auto& [path, token] : data_sources(o.data)) {
+    LoadOptions load;
+    load.split = "train";
+    load.fps = o.config.fps;
+    load.max_clips = o.max_clips;
+    load.min_seconds = std::max(2.0f, static_cast<float>(o.min_frames) / o.config.fps);
+    load.max_seconds = static_cast<float>(o.config.max_frames) / o.config.fps;
+    if (o.progress)
+      load.progress = [&, path = path](int done, int total) {
+        TrainProgress p;
+        p.stage = "load";
+        p.step = done;
+        p.total = total;
+        o.progress(p);
+      };
+    auto loaded = load_dataset(path, load);
+    for (auto& c : loaded) {
+      if (c.people.empty() || c.num_frames() < 2) continue;
+      clips.push_back(std::move(c));
+      clip_dataset.push_back(token);
+    }
+  }
+  if (clips.empty()) throw InvalidArgument("no training clips found in the given data folders");
+
+  if (known_stats) {
+    corpus.stats = *known_stats;
+  } else {
+    std::vector<FloatArray> all;
+    for (const auto& c : clips)
+      for (const auto& p : c.people) all.push_back(p);
+    corpus.stats = compute_normalization(all);
+  }
+  corpus.clip_sequences.resize(clips.size());
+  for (size_t c = 0; c < clips.size(); ++c) {
+    std::vector<std::string> texts;
+    for (const auto& cap : clips[c].captions)
+      if (!cap.text.empty()) texts.push_back(cap.text);
+    corpus.captions.push_back(texts);
+    for (size_t k = 0; k < clips[c].people.size(); ++k) {
+      FloatArray f = clips[c].people[k];
+      if (f.rows() > o.config.max_frames) {
+        f.shape[0] = o.config.max_frames;
+        f.data.resize(static_cast<size_t>(f.shape[0] * f.shape[1]));
+      }
+      corpus.stats.normalize(f);
+      corpus.clip_sequences[c].push_back(static_cast<int>(corpus.sequences.size()));
+      corpus.sequences.push_back({to_tensor(f), static_cast<int>(c), static_cast<int>(k), clip_dataset[c]});
+    }
+    clips[c].people.clear();  // the tensors hold the data now
+    clips[c].people.shrink_to_fit();
+  }
+  return corpus;
+}
+
+Vocabulary build_vocabulary(const Corpus& corpus, const TrainOptions& o) {
+  std::vector<std::string> texts;
+  for (const auto& caps : corpus.captions) texts.insert(texts.end(), caps.begin(), caps.end());
+  Vocabulary vocab = Vocabulary::build(texts, 1, o.config.vocab_size);
+  if (!o.wordnet_dir.empty() && fs::is_directory(o.wordnet_dir)) {
+    WordNet wn = WordNet::load(o.wordnet_dir);
+    std::unordered_set<std::string> known;
+    for (int64_t i = 0; i < vocab.size(); ++i) {
+      const std::string& w = vocab.word(i);
+      if (w.size() > 2 && std::isalpha(static_cast<unsigned char>(w[0]))) known.insert(w);
+    }
+    for (const auto& [alias, target] : wn.aliases_for(known))
+      if (!vocab.contains(alias)) vocab.add_alias(alias, target);
+  }
+  return vocab;
+}
+
+double learning_rate(double base, int step, int total, int warmup) {
+  if (step < warmup) return base * (step + 1) / warmup;
+  double progress = static_cast<double>(step - warmup) / std::max(1, total - warmup);
+  return base * 0.5 * (1.0 + std::cos(M_PI * std::min(1.0, progress)));
+}
+
+void set_learning_rate(torch::optim::AdamW& opt, double lr) {
+  for (auto& group : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
+}
+
+// The loss log of a stage, cut back to the checkpointed step when resuming.
+class LossLog {
+ public:
+  LossLog(const std::string& path, const std::vector<std::string>& columns, int resume_after) : path_(path) {
+    std::vector<std::string> kept;
+    if (resume_after >= 0 && fs::exists(path)) {
+      std::ifstream in(path);
+      std::string line;
+      while (std::getline(in, line)) {
+        if (kept.empty()) {
+          kept.push_back(line);  // header
+          continue;
+        }
+        if (std::stoi(line.substr(0, line.find(','))) <= resume_after) kept.push_back(line);
+      }
+    }
+    out_.open(path, std::ios::trunc);
+    if (!out_) throw DataError(path, "cannot write the loss log");
+    if (kept.empty()) {
+      out_ << "step";
+      for (const auto& c : columns) out_ << "," << c;
+      out_ << ",lr,elapsed_s\n";
+    } else {
+      for (const auto& l : kept) out_ << l << "\n";
+    }
+    out_.flush();
+  }
+  void write(int step, const std::vector<double>& values, double lr, double elapsed) {
+    out_ << step;
+    for (double v : values) out_ << "," << v;
+    out_ << "," << lr << "," << elapsed << "\n";
+    out_.flush();
+  }
+
+ private:
+  std::string path_;
+  std::ofstream out_;
+};
+
+struct RunState {
+  std::string stage;            // stage in progress ("" when between stages)
+  int step = 0;                 // next step of that stage
+  std::vector<std::string> completed;
+  ModelMetadata metadata;
+  LatentStats latents;
+  double seconds = 0.0;         // training time spent before this run
+};
+
+nlohmann::json state_to_json(const RunState& s) {
+  return {{"stage", s.stage},
+          {"step", s.step},
+          {"completed", s.completed},
+          {"config", s.metadata.config},
+          {"normalization", {{"mean", s.metadata.stats.mean}, {"std", s.metadata.stats.std}}},
+          {"vocabulary", s.metadata.vocabulary.to_json()},
+          {"latents", s.latents.to_json()},
+          {"training", s.metadata.training},
+          {"seconds", s.seconds}};
+}
+
+RunState state_from_json(const nlohmann::json& j) {
+  RunState s;
+  s.stage = j.at("stage").get<std::string>();
+  s.step = j.at("step").get<int>();
+  s.completed = j.at("completed").get<std::vector<std::string>>();
+  s.metadata.config = j.at("config").get<UmfConfig>();
+  s.metadata.stats.mean = j.at("normalization").at("mean").get<std::vector<float>>();
+  s.metadata.stats.std = j.at("normalization").at("std").get<std::vector<float>>();
+  s.metadata.vocabulary = Vocabulary::from_json(j.at("vocabulary"));
+  s.latents = LatentStats::from_json(j.at("latents"));
+  s.metadata.training = j.at("training");
+  s.seconds = j.at("seconds").get<double>();
+  return s;
+}
+
+void save_checkpoint(const std::string& path, UmfModel& model, torch::optim::Optimizer* optimizer,
+                     const RunState& state) {
+  torch::serialize::OutputArchive archive, weights, opt;
+  model->save(weights);
+  archive.write("model", weights);
+  if (optimizer) {
+    optimizer->save(opt);
+    archive.write("optimizer", opt);
+  }
+  archive.write("state", c10::IValue(state_to_json(state).dump()));
+  std::ostringstream bytes;
+  archive.save_to(bytes);
+  write_file_atomic(path, bytes.str());
+}
+
+// Reads the state; fills the model weights and, when present, the optimizer.
+RunState read_checkpoint_state(const std::string& path) {
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(path);
+  } catch (const c10::Error&) {
+    throw DataError(path, "checkpoint is not readable (truncated or foreign file)");
+  }
+  c10::IValue state;
+  if (!archive.try_read("state", state) || !state.isString()) throw DataError(path, "checkpoint has no training state");
+  try {
+    return state_from_json(nlohmann::json::parse(state.toStringRef()));
+  } catch (const std::exception& e) {
+    throw DataError(path, std::string("checkpoint state is malformed: ") + e.what());
+  }
+}
+
+void load_checkpoint_weights(const std::string& path, UmfModel& model, torch::optim::Optimizer* optimizer) {
+  torch::serialize::InputArchive archive, weights, opt;
+  archive.load_from(path);
+  if (!archive.try_read("model", weights)) throw DataError(path, "checkpoint has no model weights");
+  model->load(weights);
+  if (optimizer && archive.try_read("optimizer", opt)) optimizer->load(opt);
+}
+
+// A batch of VAE windows: x [B, L, 262], valid [B, L].
+std::pair<torch::Tensor, torch::Tensor> vae_batch(const Corpus& corpus, int batch, int min_frames, int max_frames,
+                                                  std::mt19937_64& rng) {
+  std::vector<torch::Tensor> windows;
+  int64_t longest = 0;
+  std::uniform_int_distribution<size_t> pick(0, corpus.sequences.size() - 1);
+  for (int b = 0; b < batch; ++b) {
+    const auto& seq = corpus.sequences[pick(rng)].features;
+    int64_t T = seq.size(0);
+    int64_t lo = std::min<int64_t>(min_frames, T), hi = std::min<int64_t>(max_frames, T);
+    int64_t L = std::uniform_int_distribution<int64_t>(lo, hi)(rng);
+    int64_t start = std::uniform_int_distribution<int64_t>(0, T - L)(rng);
+    windows.push_back(seq.narrow(0, start, L));
+    longest = std::max(longest, L);
+  }
+  auto x = torch::zeros({batch, longest, windows[0].size(1)});
+  auto valid = torch::zeros({batch, longest}, torch::kBool);
+  for (int b = 0; b < batch; ++b) {
+    int64_t L = windows[b].size(0);
+    x[b].narrow(0, 0, L).copy_(windows[b]);
+    valid[b].narrow(0, 0, L).fill_(true);
+  }
+  return {x, valid};
+}
+
+// Encodes every sequence to its latent mean, in batches of similar length.
+torch::Tensor encode_all(UmfModel& model, const Corpus& corpus, const TrainOptions& o) {
+  torch::NoGradGuard no_grad;
+  model->vae->eval();
+  const int64_t n = static_cast<int64_t>(corpus.sequences.size());
+  std::vector<int64_t> order(n);
+  for (int64_t i = 0; i < n; ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
+    return corpus.sequences[a].features.size(0) < corpus.sequences[b].features.size(0);
+  });
+  auto latents = torch::zeros({n, o.config.latent_tokens, o.config.latent_dim});
+  const int64_t batch = 32;
+  for (int64_t i = 0; i < n; i += batch) {
+    int64_t m = std::min(batch, n - i);
+    int64_t longest = corpus.sequences[order[i + m - 1]].features.size(0);
+    auto x = torch::zeros({m, longest, o.config.feature_dim});
+    auto valid = torch::zeros({m, longest}, torch::kBool);
+    for (int64_t k = 0; k < m; ++k) {
+      const auto& f = corpus.sequences[order[i + k]].features;
+      x[k].narrow(0, 0, f.size(0)).copy_(f);
+      valid[k].narrow(0, 0, f.size(0)).fill_(true);
+    }
+    auto mu = model->vae->encode(x, valid).mu;
+    for (int64_t k = 0; k < m; ++k) latents[order[i + k]].copy_(mu[k]);
+    if (o.progress) {
+      TrainProgress p;
+      p.stage = "latents";
+      p.step = static_cast<int>(i + m);
+      p.total = static_cast<int>(n);
+      o.progress(p);
+    }
+  }
+  model->vae->train();
+  return latents;
+}
+
+torch::Tensor caption_ids(const Corpus& corpus, const Vocabulary& vocab, const std::vector<int>& clips,
+                          int max_len, std::mt19937_64& rng) {
+  std::vector<std::vector<int64_t>> ids;
+  for (int c : clips) {
+    const auto& caps = corpus.captions[c];
+    std::string text = caps.empty() ? "" : caps[std::uniform_int_distribution<size_t>(0, caps.size() - 1)(rng)];
+    ids.push_back(vocab.encode(text, max_len).ids);
+  }
+  return batch_token_ids(ids);
+}
+
+at::Generator torch_generator(uint64_t seed) { return at::make_generator<at::CPUGeneratorImpl>(seed); }
+
+}  // namespace
+
+TrainSummary train_model(const TrainOptions& o) {
+  const auto run_start = Clock::now();
+  if (o.data.empty()) throw InvalidArgument("no training data given");
+  if (o.work_dir.empty()) throw InvalidArgument("no work folder given for checkpoints");
+  if (o.out.empty()) throw InvalidArgument("no output model path given");
+  for (const auto& s : o.stages)
+    if (std::find(kStageOrder.begin(), kStageOrder.end(), s) == kStageOrder.end())
+      throw InvalidArgument("unknown training stage '" + s + "' (expected vae, pflow or sflow)");
+  o.config.validate();
+  fs::create_directories(o.work_dir);
+  const std::string checkpoint = (fs::path(o.work_dir) / "checkpoint.pt").string();
+  if (fs::exists(checkpoint) && !o.resume)
+    throw InvalidArgument(checkpoint + " exists: pass --resume to continue it, or choose another work folder");
+  if (o.resume && !fs::exists(checkpoint)) throw InvalidArgument(checkpoint + " does not exist: nothing to resume");
+  if (o.threads > 0) torch::set_num_threads(o.threads);
+
+  RunState state;
+  bool resuming = o.resume;
+  if (resuming) state = read_checkpoint_state(checkpoint);
+
+  Corpus corpus = load_corpus(o, resuming ? &state.metadata.stats : nullptr);
+  if (!resuming) {
+    state.metadata.config = o.config;
+    state.metadata.stats = corpus.stats;
+    state.metadata.vocabulary = build_vocabulary(corpus, o);
+    state.metadata.training = {{"data", o.data},
+                               {"clips", corpus.captions.size()},
+                               {"sequences", corpus.sequences.size()},
+                               {"seed", o.seed}};
+  }
+  const UmfConfig& config = state.metadata.config;
+  UmfModel model(config);
+  model->train();
+  if (resuming) load_checkpoint_weights(checkpoint, model, nullptr);
+  FeatureNorm norm = FeatureNorm::from(state.metadata.stats);
+
+  TrainSummary summary;
+  auto elapsed = [&]() { return state.seconds + std::chrono::duration<double>(Clock::now() - run_start).count(); };
+  auto is_done = [&](const std::string& s) {
+    return std::find(state.completed.begin(), state.completed.end(), s) != state.completed.end();
+  };
+  torch::Tensor latents;  // [sequences, p, r], normalised by the latent statistics
+  auto ensure_latents = [&]() {
+    if (latents.defined()) return;
+    auto raw = encode_all(model, corpus, o);
+    if (state.latents.empty()) state.latents = LatentStats::compute(raw);
+    latents = state.latents.normalize(raw);
+  };
+
+  for (const auto& stage : kStageOrder) {
+    if (std::find(o.stages.begin(), o.stages.end(), stage) == o.stages.end() || is_done(stage)) continue;
+    const int total = stage == "vae" ? o.vae_steps : stage == "pflow" ? o.pflow_steps : o.sflow_steps;
+    const double base_lr = stage == "vae" ? o.vae_lr : o.flow_lr;
+    std::vector<torch::Tensor> params;
+    if (stage == "vae") {
+      params = model->vae->parameters();
+    } else if (stage == "pflow") {
+      params = model->text->parameters();
+      auto p = model->pflow->parameters();
+      params.insert(params.end(), p.begin(), p.end());
+    } else {
+      // The text encoder is P-Flow's; S-Flow trains its own weights only.
+      params = model->sflow->parameters();
+      if (config.sflow_share_pflow) {
+        // A shared transformer is registered under P-Flow: S-Flow's own
+        // parameters are the adapter's; the shared denoiser trains too.
+        auto p = model->pflow->denoiser->parameters();
+        params.insert(params.end(), p.begin(), p.end());
+      }
+    }
+    for (auto& p : model->text->parameters()) p.set_requires_grad(stage == "pflow");
+    torch::optim::AdamW optimizer(params, torch::optim::AdamWOptions(base_lr).weight_decay(o.weight_decay));
+    int start_step = 0;
+    if (resuming && state.stage == stage) {
+      load_checkpoint_weights(checkpoint, model, &optimizer);
+      start_step = state.step;
+    }
+    resuming = false;
+    state.stage = stage;
+    if (stage != "vae") ensure_latents();
+
+    std::vector<std::string> columns =
+        stage == "vae" ? std::vector<std::string>{"total", "reconstruction", "kl", "velocity", "foot_contact", "bone_length"}
+        : stage == "pflow" ? std::vector<std::string>{"total", "stage"}
+                           : std::vector<std::string>{"total", "transformation", "reconstruction"};
+    LossLog log((fs::path(o.work_dir) / ("loss_" + stage + ".csv")).string(), columns, start_step - 1);
+
+    std::vector<int> pair_clips;
+    if (stage == "sflow") {
+      for (size_t c = 0; c < corpus.clip_sequences.size(); ++c)
+        if (corpus.clip_sequences[c].size() >= 2) pair_clips.push_back(static_cast<int>(c));
+      if (pair_clips.empty()) throw InvalidArgument("S-Flow needs multi-person data (InterHuman layout); none was given");
+    }
+
+    double last_loss = 0.0;
+    for (int step = start_step; step < total; ++step) {
+      if (o.stop && o.stop->load()) {
+        state.step = step;
+        state.seconds = elapsed();
+        save_checkpoint(checkpoint, model, &optimizer, state);
+        summary.seconds = elapsed();
+        return summary;
+      }
+      const uint64_t seed = step_seed(o.seed, stage, step);
+      std::mt19937_64 rng(seed);
+      torch::manual_seed(seed);
+      auto gen = torch_generator(seed);
+      double lr = learning_rate(base_lr, step, total, std::min(o.warmup_steps, total / 10 + 1));
+      set_learning_rate(optimizer, lr);
+      optimizer.zero_grad();
+      std::vector<double> values;
+      torch::Tensor loss;
+      if (stage == "vae") {
+        auto [x, valid] = vae_batch(corpus, o.vae_batch, o.min_frames, config.max_frames, rng);
+        auto out = model->vae->forward(x, valid, gen);
+        auto l = vae_loss(out, x, valid, norm, config);
+        loss = l.total;
+        values = {l.total.item<double>(),        l.reconstruction.item<double>(), l.kl.item<double>(),
+                  l.velocity.item<double>(),     l.foot_contact.item<double>(),   l.bone_length.item<double>()};
+      } else if (stage == "pflow") {
+        std::uniform_int_distribution<int64_t> pick(0, static_cast<int64_t>(corpus.sequences.size()) - 1);
+        std::vector<int64_t> idx(o.flow_batch);
+        std::vector<int> clips(o.flow_batch);
+        std::vector<int64_t> tokens(o.flow_batch);
+        for (int b = 0; b < o.flow_batch; ++b) {
+          idx[b] = pick(rng);
+          clips[b] = corpus.sequences[idx[b]].clip;
+          tokens[b] = corpus.sequences[idx[b]].dataset;
+        }
+        auto z1 = latents.index_select(0, torch::tensor(idx));
+        auto ids = caption_ids(corpus, state.metadata.vocabulary, clips, config.text_max_len, rng);
+        auto l = model->pflow->training_loss(model->text, ids, z1, torch::tensor(tokens), -1, gen);
+        loss = l.loss;
+        values = {l.loss.item<double>(), static_cast<double>(l.stage)};
+      } else {
+        std::uniform_int_distribution<size_t> pick(0, pair_clips.size() - 1);
+        std::vector<int64_t> prev_idx(o.flow_batch), target_idx(o.flow_batch);
+        std::vector<int> clips(o.flow_batch);
+        for (int b = 0; b < o.flow_batch; ++b) {
+          int c = pair_clips[pick(rng)];
+          const auto& seqs = corpus.clip_sequences[c];
+          // Either person may act first: both orders are trained.
+          size_t a = std::uniform_int_distribution<size_t>(0, seqs.size() - 1)(rng);
+          size_t r = std::uniform_int_distribution<size_t>(0, seqs.size() - 2)(rng);
+          if (r >= a) ++r;
+          prev_idx[b] = seqs[a];
+          target_idx[b] = seqs[r];
+          clips[b] = c;
+        }
+        auto prev = latents.index_select(0, torch::tensor(prev_idx)).unsqueeze(1);
+        auto target = latents.index_select(0, torch::tensor(target_idx));
+        auto ids = caption_ids(corpus, state.metadata.vocabulary, clips, config.text_max_len, rng);
+        auto dataset = torch::ones({o.flow_batch}, torch::kLong);
+        auto l = model->sflow->training_loss(model->text, ids, prev, target, dataset, gen);
+        loss = l.total;
+        values = {l.total.item<double>(), l.transformation.item<double>(), l.reconstruction.item<double>()};
+      }
+      if (!std::isfinite(values[0]))
+        throw Error("training diverged at " + stage + " step " + std::to_string(step) + " (loss is not finite)");
+      loss.backward();
+      torch::nn::utils::clip_grad_norm_(params, 1.0);
+      optimizer.step();
+      last_loss = values[0];
+      log.write(step, values, lr, elapsed());
+      if (o.progress) {
+        TrainProgress p;
+        p.stage = stage;
+        p.step = step + 1;
+        p.total = total;
+        p.loss = values[0];
+        for (size_t i = 1; i < values.size() && i < columns.size(); ++i) p.terms.emplace_back(columns[i], values[i]);
+        p.learning_rate = lr;
+        p.elapsed_seconds = elapsed();
+        o.progress(p);
+      }
+      if ((step + 1) % o.checkpoint_every == 0 && step + 1 < total) {
+        state.step = step + 1;
+        state.seconds = elapsed();
+        save_checkpoint(checkpoint, model, &optimizer, state);
+      }
+    }
+    state.completed.push_back(stage);
+    state.stage.clear();
+    state.step = 0;
+    state.metadata.training[stage] = {{"steps", total}, {"final_loss", last_loss},
+                                      {"batch", stage == "vae" ? o.vae_batch : o.flow_batch}, {"lr", base_lr}};
+    summary.steps_done.emplace_back(stage, total);
+    summary.final_losses.emplace_back(stage, last_loss);
+    state.seconds = elapsed();
+    save_checkpoint(checkpoint, model, nullptr, state);
+    if (stage == "vae") latents = torch::Tensor();  // re-encode with the finished VAE
+  }
+
+  for (auto& p : model->text->parameters()) p.set_requires_grad(true);
+  state.metadata.trained = std::all_of(kStageOrder.begin(), kStageOrder.end(), is_done);
+  state.metadata.training["latents"] = state.latents.to_json();
+  state.metadata.training["seconds"] = elapsed();
+  state.metadata.training["completed"] = state.completed;
+  model->eval();
+  save_model(o.out, model, state.metadata);
+  summary.finished = true;
+  summary.seconds = elapsed();
+  return summary;
+}
+
+}  // namespace umf

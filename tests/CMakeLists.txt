@@ -27,6 +27,7 @@ endfunction()
 umf_model_test(test_model_math)
 umf_model_test(test_model_modules)
 umf_model_test(test_model_file)
+umf_model_test(test_trainer)
 umf_model_test(test_model_bench)
 
 # The real CLI end to end, driven by pytest with the system Python (the one

@@ -8,5 +8,7 @@ add_executable(umf
   cmd_data_bvh.cpp
   cmd_train.cpp
   cmd_generate.cpp
+  cmd_model.cpp
+  cmd_bench.cpp
 )
 target_link_libraries(umf PRIVATE umf_model umf_core umf_retarget CLI11::CLI11)

@@ -18,6 +18,11 @@ void add_train_command(CLI::App& app);
 // `umf generate ...` (cmd_generate.cpp)
 void add_generate_command(CLI::App& app);
 
+// `umf bench` (cmd_bench.cpp)
+void add_bench_command(CLI::App& app);
+// `umf model info|compact` (cmd_model.cpp)
+void add_model_commands(CLI::App& app);
+
 // `umf data ...`: creates the group and the commands below inside it.
 void add_data_commands(CLI::App& app);
 // `umf data synth --out DIR --seed S ...` (cmd_data_synth.cpp)

@@ -13,6 +13,8 @@ int main(int argc, char** argv) {
   umf::cli::add_generate_command(app);
   umf::cli::add_train_command(app);
   umf::cli::add_data_commands(app);
+  umf::cli::add_model_commands(app);
+  umf::cli::add_bench_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -91,6 +91,28 @@ TEST_F(ModelFileTest, RoundTripIsBitIdentical) {
   EXPECT_FALSE(loaded.metadata.trained);
 }
 
+TEST_F(ModelFileTest, HalfPrecisionFilesAreSmallerAndLoadAsFloat) {
+  auto c = test::tiny_config();
+  c.vae_frame_patch = 2;
+  UmfModel model(c);
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : model->parameters()) p.add_(torch::randn_like(p) * 0.05);
+  }
+  auto meta = metadata(c);
+  save_model(path("full.umf"), model, meta);
+  save_model(path("half.umf"), model, meta, WeightPrecision::kFloat16);
+  auto loaded = load_model(path("half.umf"));
+  for (const auto& p : loaded.model->parameters()) EXPECT_EQ(p.scalar_type(), torch::kFloat32);
+  auto before = probe(model, meta.vocabulary), after = probe(loaded.model, loaded.metadata.vocabulary);
+  for (size_t i = 0; i < before.size(); ++i) {
+    double scale = before[i].abs().max().item<double>() + 1e-6;
+    EXPECT_LT((before[i] - after[i]).abs().max().item<double>() / scale, 2e-2) << "output " << i;
+  }
+  // Weights dominate the file: half precision roughly halves it.
+  EXPECT_LT(fs::file_size(path("half.umf")), 0.7 * fs::file_size(path("full.umf")));
+}
+
 TEST_F(ModelFileTest, SharedTransformerAblationRoundTrips) {
   auto c = test::tiny_config();
   c.sflow_share_pflow = true;

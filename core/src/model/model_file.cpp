@@ -23,6 +23,20 @@ void check_metadata(const UmfModelImpl& model, const ModelMetadata& m) {
     throw InvalidArgument("model file: normalisation statistics must have " + std::to_string(m.config.feature_dim) +
                           " dimensions");
 }
+
+// Module::save's layout (one nested archive per sub-module), with every
+// floating-point tensor cast to half.
+void save_half(const torch::nn::Module& module, torch::serialize::OutputArchive& archive) {
+  for (const auto& p : module.named_parameters(/*recurse=*/false))
+    archive.write(p.key(), p.value().is_floating_point() ? p.value().to(torch::kHalf) : p.value());
+  for (const auto& b : module.named_buffers(/*recurse=*/false))
+    archive.write(b.key(), b.value().is_floating_point() ? b.value().to(torch::kHalf) : b.value(), /*is_buffer=*/true);
+  for (const auto& child : module.named_children()) {
+    torch::serialize::OutputArchive nested;
+    save_half(*child.value(), nested);
+    archive.write(child.key(), nested);
+  }
+}
 }  // namespace
 
 UmfModelImpl::UmfModelImpl(const UmfConfig& c) : config(c) {
@@ -33,7 +47,7 @@ UmfModelImpl::UmfModelImpl(const UmfConfig& c) : config(c) {
   sflow = register_module("sflow", SFlow(c, c.sflow_share_pflow ? pflow->denoiser : FlowDenoiser(nullptr)));
 }
 
-void save_model(const std::string& path, UmfModel& model, const ModelMetadata& m) {
+void save_model(const std::string& path, UmfModel& model, const ModelMetadata& m, WeightPrecision precision) {
   check_metadata(*model, m);
   nlohmann::json meta = {{"config", m.config},
                          {"normalization", {{"mean", m.stats.mean}, {"std", m.stats.std}}},
@@ -41,8 +55,10 @@ void save_model(const std::string& path, UmfModel& model, const ModelMetadata& m
                          {"fps", m.config.fps},
                          {"trained", m.trained},
                          {"training", m.training}};
+  meta["weights"] = precision == WeightPrecision::kFloat16 ? "float16" : "float32";
   torch::serialize::OutputArchive archive;
-  model->save(archive);
+  if (precision == WeightPrecision::kFloat16) save_half(*model, archive);
+  else model->save(archive);
   archive.write("umf_format", c10::IValue(std::string(kFormat)));
   archive.write("umf_version", c10::IValue(kVersion));
   archive.write("umf_metadata", c10::IValue(meta.dump()));
@@ -69,6 +85,7 @@ LoadedModel load_model(const std::string& path) {
     throw DataError(path, "model file has no metadata");
 
   LoadedModel out;
+  bool half = false;
   try {
     auto meta = nlohmann::json::parse(meta_value.toStringRef());
     out.metadata.config = meta.at("config").get<UmfConfig>();
@@ -77,6 +94,7 @@ LoadedModel load_model(const std::string& path) {
     out.metadata.vocabulary = Vocabulary::from_json(meta.at("vocabulary"));
     out.metadata.trained = meta.at("trained").get<bool>();
     out.metadata.training = meta.at("training");
+    half = meta.value("weights", std::string("float32")) == "float16";
   } catch (const nlohmann::json::exception& e) {
     throw DataError(path, std::string("malformed model metadata: ") + e.what());
   } catch (const InvalidArgument& e) {
@@ -93,12 +111,15 @@ LoadedModel load_model(const std::string& path) {
   std::vector<std::pair<std::string, std::vector<int64_t>>> expected;
   for (const auto& p : out.model->named_parameters()) expected.emplace_back(p.key(), p.value().sizes().vec());
   for (const auto& b : out.model->named_buffers()) expected.emplace_back(b.key(), b.value().sizes().vec());
+  // Stored tensors replace the modules' own in place, so the dtypes must agree.
+  if (half) out.model->to(torch::kHalf);
   try {
     out.model->load(archive);
   } catch (const c10::Error& e) {
     std::string what = e.what_without_backtrace();
     throw DataError(path, "weights do not match the stored configuration: " + what.substr(0, what.find('\n')));
   }
+  out.model->to(torch::kFloat32);  // half-precision files load as float32 modules
   auto params = out.model->named_parameters();
   auto buffers = out.model->named_buffers();
   for (const auto& [name, sizes] : expected) {

@@ -276,6 +276,20 @@ void load_checkpoint_weights(const std::string& path, UmfModel& model, torch::op
   if (!archive.try_read("model", weights)) throw DataError(path, "checkpoint has no model weights");
   model->load(weights);
   if (optimizer && archive.try_read("optimizer", opt)) optimizer->load(opt);
+  // Tensors read from an archive may sit at any alignment, and the BLAS picks
+  // kernels (and so rounding) by alignment: fresh copies make a resumed run
+  // compute bit for bit what the uninterrupted run computes.
+  torch::NoGradGuard no_grad;
+  for (auto& p : model->parameters()) p.set_data(p.detach().clone());
+  for (auto& b : model->buffers()) b.set_data(b.detach().clone());
+  if (!optimizer) return;
+  for (auto& [key, state] : optimizer->state()) {
+    auto* adam = dynamic_cast<torch::optim::AdamWParamState*>(state.get());
+    if (!adam) continue;
+    adam->exp_avg(adam->exp_avg().clone());
+    adam->exp_avg_sq(adam->exp_avg_sq().clone());
+    if (adam->max_exp_avg_sq().defined()) adam->max_exp_avg_sq(adam->max_exp_avg_sq().clone());
+  }
 }
 
 // A batch of VAE windows: x [B, L, 262], valid [B, L].
@@ -385,13 +399,15 @@ TrainSummary train_model(const TrainOptions& o) {
                                {"seed", o.seed}};
   }
   const UmfConfig& config = state.metadata.config;
+  torch::manual_seed(o.seed);  // the initial weights come from the seed too
   UmfModel model(config);
   model->train();
   if (resuming) load_checkpoint_weights(checkpoint, model, nullptr);
   FeatureNorm norm = FeatureNorm::from(state.metadata.stats);
 
   TrainSummary summary;
-  auto elapsed = [&]() { return state.seconds + std::chrono::duration<double>(Clock::now() - run_start).count(); };
+  const double earlier_seconds = state.seconds;  // training time of the runs before this one
+  auto elapsed = [&]() { return earlier_seconds + std::chrono::duration<double>(Clock::now() - run_start).count(); };
   auto is_done = [&](const std::string& s) {
     return std::find(state.completed.begin(), state.completed.end(), s) != state.completed.end();
   };
@@ -463,7 +479,10 @@ TrainSummary train_model(const TrainOptions& o) {
       auto gen = torch_generator(seed);
       double lr = learning_rate(base_lr, step, total, std::min(o.warmup_steps, total / 10 + 1));
       set_learning_rate(optimizer, lr);
-      optimizer.zero_grad();
+      // Gradients reset to none, not zero: a parameter a batch does not reach
+      // (the empty-prompt tokens, another pyramid level's positions) is then
+      // skipped by AdamW, in a resumed run exactly as in an uninterrupted one.
+      for (auto& p : params) p.mutable_grad() = torch::Tensor();
       std::vector<double> values;
       torch::Tensor loss;
       if (stage == "vae") {

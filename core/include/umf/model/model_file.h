@@ -46,10 +46,15 @@ struct LoadedModel {
   ModelMetadata metadata;
 };
 
+// How weights are stored. Half precision halves the file (the embedded default
+// model must stay small); loading always gives float32 modules.
+enum class WeightPrecision { kFloat32, kFloat16 };
+
 // Writes atomically (a temporary file in the same folder, then rename).
 // Throws InvalidArgument when the metadata does not fit the model
 // (config differs, vocabulary larger than the embedding, stats not 262-d).
-void save_model(const std::string& path, UmfModel& model, const ModelMetadata& metadata);
+void save_model(const std::string& path, UmfModel& model, const ModelMetadata& metadata,
+                WeightPrecision precision = WeightPrecision::kFloat32);
 
 // Throws DataError naming the path and the problem for a missing, truncated,
 // foreign or inconsistent file.

@@ -1,0 +1,153 @@
+// `umf bench`: the paper's Table 4 on this machine (FLOPs and wall time per
+// step budget) and the time for N agents, with the achieved GFLOP/s beside
+// the machine's matrix-product throughput. Figures, not pass/fail.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <torch/torch.h>
+
+#include "commands.h"
+#include "umf/generator.h"
+#include "umf/model/model_file.h"
+
+namespace umf::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct BenchOptions {
+  std::string model;
+  float seconds = 10.0f;
+  int repeats = 5;
+  int threads = 2;
+  std::string prompt = "two people shake hands, then one walks away";
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+}
+
+// FLOPs of a pre-norm transformer stack over n tokens (multiply-adds count 2).
+double stack_flops(double n, double width, double ff, int layers) {
+  double linear = 2.0 * n * (4.0 * width * width + 2.0 * width * ff);
+  double attention = 2.0 * 2.0 * n * n * width;
+  return layers * (linear + attention);
+}
+
+// One guided denoiser evaluation (conditional + unconditional) at `latent_tokens`.
+double denoiser_flops(const UmfConfig& c, int layers, double latent_tokens, double text_tokens) {
+  double n = 3.0 + text_tokens + latent_tokens;
+  return 2.0 * (stack_flops(n, c.flow_width, c.flow_ff, layers) + 2.0 * 2.0 * latent_tokens * c.latent_dim * c.flow_width);
+}
+
+double decode_flops(const UmfConfig& c, double frames, int agents) {
+  double n = c.latent_tokens + std::ceil(frames / c.vae_frame_patch);
+  return agents * (stack_flops(n, c.vae_hidden, c.vae_ff, c.vae_layers) +
+                   2.0 * n * c.vae_hidden * c.feature_dim * c.vae_frame_patch);
+}
+
+double budget_flops(const UmfConfig& c, int low, int high, int sflow, int agents, double frames) {
+  const double text = 12.0;  // a typical prompt with BOS/EOS
+  const double coarse = c.latent_tokens / std::pow(4.0, c.pyramid_stages - 1);
+  double f = low * denoiser_flops(c, c.pflow_layers, low > 0 ? coarse : c.latent_tokens, text) +
+             high * denoiser_flops(c, c.pflow_layers, c.latent_tokens, text);
+  f += (agents - 1) * sflow * denoiser_flops(c, c.sflow_layers, c.latent_tokens, text);
+  return f + decode_flops(c, frames, agents);
+}
+
+double matmul_gflops() {
+  torch::InferenceMode guard;
+  auto a = torch::randn({1024, 1024}), b = torch::randn({1024, 1024});
+  std::vector<double> times;
+  for (int i = 0; i < 7; ++i) {
+    auto t0 = Clock::now();
+    auto c = torch::mm(a, b);
+    times.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+  }
+  return 2.0 * 1024.0 * 1024.0 * 1024.0 / median(times) / 1e9;
+}
+
+void run_bench(const BenchOptions& o) {
+  torch::set_num_threads(o.threads);
+  const std::string path = o.model.empty() ? default_model_path() : o.model;
+  auto generator = Generator::load(path);
+  const UmfConfig config = load_model(path).metadata.config;
+  const double frames = std::round(o.seconds * config.fps);
+  auto time_of = [&](int low, int high, int sflow, int agents) {
+    GenerateParams p = default_generate_params();
+    p.prompt = o.prompt;
+    p.agents = agents;
+    p.seconds = o.seconds;
+    p.pflow_low_steps = low;
+    p.pflow_high_steps = high;
+    p.sflow_steps = sflow;
+    generator->generate(p);  // warm-up
+    std::vector<double> t;
+    for (int r = 0; r < o.repeats; ++r) {
+      p.seed = static_cast<uint64_t>(r);
+      auto t0 = Clock::now();
+      generator->generate(p);
+      t.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+    }
+    return median(t);
+  };
+
+  const double machine = matmul_gflops();
+  std::printf("model %s, %.0f s of motion (%.0f frames), %d threads, median of %d runs\n", path.c_str(), o.seconds,
+              frames, o.threads, o.repeats);
+  std::printf("machine: 1024 x 1024 matmul %.1f GFLOP/s\n\n", machine);
+  std::printf("Step budgets, N = 2 (Table 4 of the paper)\n");
+  std::printf("  %-22s %10s %10s %10s %12s\n", "P-Flow low/high, S-Flow", "GFLOPs", "time (s)", "GFLOP/s", "vs 0/50/10");
+  struct Budget {
+    int low, high, sflow;
+  };
+  const std::vector<Budget> budgets = {{45, 5, 10}, {0, 50, 10}, {5, 5, 10}, {25, 25, 10}};
+  double full_time = 0.0;
+  std::vector<std::pair<Budget, double>> measured;
+  for (const auto& b : budgets) {
+    double t = time_of(b.low, b.high, b.sflow, 2);
+    if (b.low == 0) full_time = t;
+    measured.emplace_back(b, t);
+  }
+  for (const auto& [b, t] : measured) {
+    double gf = budget_flops(config, b.low, b.high, b.sflow, 2, frames) / 1e9;
+    char name[32];
+    std::snprintf(name, sizeof name, "%d/%d/%d", b.low, b.high, b.sflow);
+    std::printf("  %-22s %10.2f %10.3f %10.1f %11.2fx\n", name, gf, t, gf / t, full_time / t);
+  }
+  std::printf("\nAgents, budget 45/5/10\n  %-8s %10s %14s %10s\n", "N", "time (s)", "per extra (s)", "GFLOP/s");
+  double t2 = 0.0, previous = 0.0;
+  int previous_n = 0;
+  for (int n : {1, 2, 4, 10}) {
+    if (n > generator->info().max_agents) break;
+    double t = time_of(45, 5, 10, n);
+    if (n == 2) t2 = t;
+    double per_extra = previous_n > 0 ? (t - previous) / (n - previous_n) : 0.0;
+    double gf = budget_flops(config, 45, 5, 10, n, frames) / 1e9;
+    std::printf("  %-8d %10.3f %14.3f %10.1f\n", n, t, per_extra, gf / t);
+    previous = t;
+    previous_n = n;
+  }
+  if (t2 > 0.0) std::printf("\nN = 2 takes %.3f s (target 0.6 s)\n", t2);
+}
+
+}  // namespace
+
+void add_bench_command(CLI::App& app) {
+  auto o = std::make_shared<BenchOptions>();
+  CLI::App* cmd = app.add_subcommand("bench", "Time generation per step budget and per number of agents");
+  cmd->add_option("--model", o->model, "Model file (default: the embedded default)");
+  cmd->add_option("--seconds", o->seconds, "Seconds of motion per run")->capture_default_str();
+  cmd->add_option("--repeats", o->repeats, "Timed runs per figure (the median is printed)")->capture_default_str();
+  cmd->add_option("--threads", o->threads, "CPU threads")->capture_default_str();
+  cmd->add_option("--prompt", o->prompt, "Prompt used for every run")->capture_default_str();
+  cmd->callback([o]() { run_bench(*o); });
+}
+
+}  // namespace umf::cli

@@ -1,0 +1,149 @@
+#!/usr/bin/env python3
+"""Does a model do what the prompt says? Generates each prompt with several
+seeds through `umf generate` and measures the named action on the joints:
+walking moves the body forward, jumping lifts the pelvis, waving raises the
+named hand above the shoulder, kicking lifts the named foot, sitting lowers
+the pelvis, shaking hands brings two right hands together; people keep apart
+and stay on the ground.
+
+    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--json out.json]
+
+Prints one line per prompt and check with the pass rate over seeds.
+"""
+import argparse
+import json
+import pathlib
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+J = {name: i for i, name in enumerate([
+    "pelvis", "left_hip", "right_hip", "spine1", "left_knee", "right_knee", "spine2", "left_ankle",
+    "right_ankle", "spine3", "left_foot", "right_foot", "neck", "left_collar", "right_collar", "head",
+    "left_shoulder", "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist"])}
+
+
+def facing(frame):
+    across = (frame[J["right_hip"]] - frame[J["left_hip"]]) + (frame[J["right_shoulder"]] - frame[J["left_shoulder"]])
+    forward = np.cross([0.0, 1.0, 0.0], across)
+    forward[1] = 0.0
+    return forward / (np.linalg.norm(forward) + 1e-9)
+
+
+def forward_travel(p):
+    return float(np.dot(p[-1, J["pelvis"]] - p[0, J["pelvis"]], facing(p[0])))
+
+
+def pelvis_rise(p):
+    start = np.median(p[:5, J["pelvis"], 1])
+    return float(p[:, J["pelvis"], 1].max() - start)
+
+
+def pelvis_drop_ratio(p):
+    start = np.median(p[:5, J["pelvis"], 1])
+    return float(p[:, J["pelvis"], 1].min() / start)
+
+
+def hand_above_shoulder(p, side):
+    wrist, shoulder = p[:, J[f"{side}_wrist"], 1], p[:, J[f"{side}_shoulder"], 1]
+    return float(np.mean(wrist > shoulder))
+
+
+def ankle_lift(p, side):
+    return float(p[:, J[f"{side}_ankle"], 1].max() - np.median(p[:5, J[f"{side}_ankle"], 1]))
+
+
+def ground_offset(p):
+    lowest = p[:, [J["left_ankle"], J["right_ankle"], J["left_foot"], J["right_foot"]], 1].min(axis=1)
+    return float(np.median(lowest))
+
+
+def min_pelvis_distance(agents):
+    best = np.inf
+    for a in range(len(agents)):
+        for b in range(a + 1, len(agents)):
+            d = np.linalg.norm(agents[a][:, 0, [0, 2]] - agents[b][:, 0, [0, 2]], axis=1)
+            best = min(best, float(d.min()))
+    return best
+
+
+def right_hands_distance(agents):
+    return float(np.linalg.norm(agents[0][:, J["right_wrist"]] - agents[1][:, J["right_wrist"]], axis=1).min())
+
+
+# (prompt, agents, seconds, [(check name, function of agents -> (value, passed))])
+CASES = [
+    ("someone strolls forward", 1, 5, [("moves forward > 1 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > 1.0))]),
+    ("a man jogs ahead quickly", 1, 5, [("moves forward > 1.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > 1.5))]),
+    ("a person steps backwards", 1, 5, [("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
+    ("a woman leaps up in place", 1, 4, [("pelvis rises > 10 cm", lambda a: (pelvis_rise(a[0]), pelvis_rise(a[0]) > 0.10))]),
+    ("a person waves the right hand", 1, 4, [
+        ("right hand above shoulder > 15% of frames", lambda a: (hand_above_shoulder(a[0], "right"), hand_above_shoulder(a[0], "right") > 0.15)),
+        ("right hand higher than left", lambda a: (hand_above_shoulder(a[0], "right") - hand_above_shoulder(a[0], "left"),
+                                                   hand_above_shoulder(a[0], "right") > hand_above_shoulder(a[0], "left")))]),
+    ("a person waves with the left hand", 1, 4, [
+        ("left hand above shoulder > 15% of frames", lambda a: (hand_above_shoulder(a[0], "left"), hand_above_shoulder(a[0], "left") > 0.15))]),
+    ("the person kicks with the left foot", 1, 4, [
+        ("left ankle lifts > 25 cm", lambda a: (ankle_lift(a[0], "left"), ankle_lift(a[0], "left") > 0.25)),
+        ("left ankle lifts more than right", lambda a: (ankle_lift(a[0], "left") - ankle_lift(a[0], "right"),
+                                                        ankle_lift(a[0], "left") > ankle_lift(a[0], "right")))]),
+    ("a person kicks with the right leg", 1, 4, [
+        ("right ankle lifts > 25 cm", lambda a: (ankle_lift(a[0], "right"), ankle_lift(a[0], "right") > 0.25))]),
+    ("a man sits on the floor", 1, 6, [("pelvis drops below 60%", lambda a: (pelvis_drop_ratio(a[0]), pelvis_drop_ratio(a[0]) < 0.6))]),
+    ("two friends shake hands", 2, 5, [
+        ("right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
+        ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))]),
+    ("two people walk next to each other", 2, 5, [
+        ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3)),
+        ("first person moves forward > 1 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > 1.0))]),
+    ("three people stand in a circle", 3, 5, [
+        ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))]),
+]
+GROUND = ("feet on the ground (median lowest foot joint in [-3, 10] cm)",
+          lambda a: (min(ground_offset(x) for x in a), all(-0.03 <= ground_offset(x) <= 0.10 for x in a)))
+
+
+def run(args):
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for prompt, agents, seconds, checks in CASES:
+            outcomes = {name: [] for name, _ in checks + [GROUND]}
+            for seed in range(args.seeds):
+                out = pathlib.Path(tmp) / "scene.json"
+                cmd = [args.umf, "generate", "--prompt", prompt, "--agents", str(agents), "--seconds", str(seconds),
+                       "--seed", str(seed), "--out", str(out), "--model", args.model, "--quiet"]
+                done = subprocess.run(cmd, capture_output=True, text=True)
+                if done.returncode != 0:
+                    sys.exit(f"umf generate failed for '{prompt}': {done.stderr}")
+                scene = json.loads(out.read_text())
+                positions = [np.array(a["positions"], dtype=np.float64) for a in scene["agents"]]
+                for name, check in checks + [GROUND]:
+                    value, passed = check(positions)
+                    outcomes[name].append((value, bool(passed)))
+            for name, values in outcomes.items():
+                rate = sum(p for _, p in values) / len(values)
+                median = float(np.median([v for v, _ in values]))
+                results.append({"prompt": prompt, "agents": agents, "check": name, "pass_rate": rate,
+                                "median_value": median})
+                print(f"{rate * 100:5.0f}%  median {median:7.3f}  {prompt!r} ({agents}): {name}")
+    passed = sum(r["pass_rate"] >= 0.5 for r in results)
+    print(f"{passed} of {len(results)} checks pass on at least half of the seeds")
+    if args.json:
+        pathlib.Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+    return results
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--umf", default=str(ROOT / "build" / "bin" / "umf"))
+    parser.add_argument("--model", default=str(ROOT / "samples" / "models" / "umf-default.umf"))
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--json")
+    run(parser.parse_args())
+
+
+if __name__ == "__main__":
+    main()

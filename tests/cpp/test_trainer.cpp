@@ -1,0 +1,196 @@
+// Training and generation end to end on a tiny model and a tiny synthetic
+// corpus: exact resume, loss logs, the finished model file, the Generator's
+// outputs, determinism and its documented errors.
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "model_test_util.h"
+#include "umf/core/choreography.h"
+#include "umf/core/error.h"
+#include "umf/generator.h"
+#include "umf/model/model_file.h"
+#include "umf/model/trainer.h"
+
+using namespace umf;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct TrainerTest : ::testing::Test {
+  static fs::path root;
+  static TrainSummary straight_summary;
+  static void SetUpTestSuite() {
+    torch::set_num_threads(1);
+    root = fs::temp_directory_path() / ("umf_trainer_" + std::to_string(::getpid()));
+    fs::create_directories(root);
+    CorpusOptions c;
+    c.out_dir = (root / "corpus").string();
+    c.seed = 11;
+    c.singles = 24;
+    c.pairs = 12;
+    c.groups = 0;
+    c.threads = 1;
+    synthesize_corpus(c);
+    // Every test (ctest runs each in its own process) starts from one finished run.
+    straight_summary = train_model(options("straight"));
+  }
+  static void TearDownTestSuite() {
+    if (!std::getenv("UMF_KEEP_TEST_FILES")) fs::remove_all(root);
+  }
+
+  static TrainOptions options(const std::string& name) {
+    TrainOptions o;
+    o.data = {(root / "corpus").string()};
+    o.work_dir = (root / name / "work").string();
+    o.out = (root / name / "model.umf").string();
+    o.config = test::tiny_config();
+    o.vae_steps = o.pflow_steps = o.sflow_steps = 6;
+    o.vae_batch = 4;
+    o.flow_batch = 4;
+    o.min_frames = 10;
+    o.warmup_steps = 2;
+    o.checkpoint_every = 2;
+    o.threads = 1;
+    o.wordnet_dir.clear();
+    return o;
+  }
+  static std::string model_path(const std::string& name) { return (root / name / "model.umf").string(); }
+};
+fs::path TrainerTest::root;
+TrainSummary TrainerTest::straight_summary;
+
+std::vector<std::string> lines_of(const fs::path& p) {
+  std::ifstream in(p);
+  std::vector<std::string> out;
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+}  // namespace
+
+TEST_F(TrainerTest, ResumeContinuesExactly) {
+  ASSERT_TRUE(straight_summary.finished);
+
+  // The same run, stopped in the middle of P-Flow and resumed.
+  std::atomic<bool> stop{false};
+  TrainOptions first = options("resumed");
+  first.stop = &stop;
+  first.progress = [&](const TrainProgress& p) {
+    if (p.stage == "pflow" && p.step == 3) stop = true;
+  };
+  TrainSummary partial = train_model(first);
+  EXPECT_FALSE(partial.finished);
+  EXPECT_FALSE(fs::exists(model_path("resumed")));
+  TrainOptions second = options("resumed");
+  second.resume = true;
+  ASSERT_TRUE(train_model(second).finished);
+
+  auto a = load_model(model_path("straight")), b = load_model(model_path("resumed"));
+  EXPECT_TRUE(a.metadata.trained);
+  auto pa = a.model->named_parameters(), pb = b.model->named_parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (const auto& p : pa)
+    EXPECT_TRUE(torch::equal(p.value(), *pb.find(p.key())))
+        << p.key() << " differs by " << (p.value() - *pb.find(p.key())).abs().max().item<double>();
+
+  // The loss log has every step once, in order, despite the interruption.
+  auto log = lines_of(root / "resumed" / "work" / "loss_pflow.csv");
+  ASSERT_EQ(log.size(), 7u);
+  EXPECT_EQ(log[0].rfind("step,total,stage,lr", 0), 0u) << log[0];
+  for (int s = 0; s < 6; ++s) EXPECT_EQ(log[s + 1].substr(0, log[s + 1].find(',')), std::to_string(s));
+  EXPECT_EQ(lines_of(root / "straight" / "work" / "loss_vae.csv").size(), 7u);
+}
+
+TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {
+  TrainOptions o = options("straight");  // its work folder holds a checkpoint
+  ASSERT_TRUE(fs::exists(fs::path(o.work_dir) / "checkpoint.pt"));
+  auto before = fs::last_write_time(fs::path(o.work_dir) / "checkpoint.pt");
+  EXPECT_THROW(train_model(o), InvalidArgument);
+  EXPECT_EQ(fs::last_write_time(fs::path(o.work_dir) / "checkpoint.pt"), before);
+  TrainOptions bad = options("bad");
+  bad.stages = {"vae", "diffusion"};
+  EXPECT_THROW(train_model(bad), InvalidArgument);
+  bad = options("bad");
+  bad.data = {(root / "nowhere").string()};
+  EXPECT_THROW(train_model(bad), DataError);
+  bad = options("bad");
+  bad.resume = true;
+  EXPECT_THROW(train_model(bad), InvalidArgument);
+}
+
+TEST_F(TrainerTest, GeneratorRunsAlgorithmOneForAnyNumberOfAgents) {
+  auto g = Generator::load(model_path("straight"));
+  ModelInfo info = g->info();
+  EXPECT_EQ(info.fps, 30.0f);
+  EXPECT_NEAR(info.max_seconds, 40.0f / 30.0f, 1e-5f);
+
+  GenerateParams p = default_generate_params();
+  p.prompt = "a person walks forward";
+  p.agents = 3;
+  p.seconds = 1.0f;
+  p.seed = 5;
+  p.pflow_low_steps = 4;
+  p.pflow_high_steps = 2;
+  p.sflow_steps = 3;
+  std::vector<float> fractions;
+  p.progress = [&](float f, const std::string&) { fractions.push_back(f); };
+  Scene s = g->generate(p);
+  ASSERT_EQ(s.agents.size(), 3u);
+  EXPECT_EQ(s.num_frames(), 30);
+  EXPECT_EQ(s.agents[2].contacts.size(), 30u);
+  EXPECT_EQ(s.agents[1].rotations.size(), 30u);
+  EXPECT_NO_THROW(validate_scene(s, "generated"));
+  // One P-Flow pass (4 + 2), two S-Flow passes (3 each), one decode, then done.
+  EXPECT_EQ(fractions.size(), 6u + 6u + 1u + 1u);
+  EXPECT_TRUE(std::is_sorted(fractions.begin(), fractions.end()));
+  EXPECT_FLOAT_EQ(fractions.back(), 1.0f);
+
+  p.progress = nullptr;
+  Scene again = g->generate(p);
+  for (int a = 0; a < 3; ++a)
+    for (int t = 0; t < 30; ++t) ASSERT_EQ(again.agents[a].joints.frames[t], s.agents[a].joints.frames[t]);
+  p.seed = 6;
+  Scene other = g->generate(p);
+  EXPECT_NE(other.agents[0].joints.frames[10], s.agents[0].joints.frames[10]);
+
+  p.prompt = "a person zorbles";
+  EXPECT_EQ(g->generate(p).unknown_words, std::vector<std::string>{"zorbles"});
+  EXPECT_EQ(g->unknown_words("a person zorbles"), std::vector<std::string>{"zorbles"});
+}
+
+TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {
+  auto g = Generator::load(model_path("straight"));
+  GenerateParams p = default_generate_params();
+  p.prompt = "walk";
+  p.seconds = 1.0f;
+  auto message = [&](GenerateParams q) -> std::string {
+    try {
+      g->generate(q);
+    } catch (const InvalidArgument& e) {
+      return e.what();
+    }
+    return "no error";
+  };
+  GenerateParams q = p;
+  q.prompt = "  ";
+  EXPECT_NE(message(q).find("prompt is empty"), std::string::npos);
+  q = p;
+  q.agents = 0;
+  EXPECT_NE(message(q).find("agents must be between 1 and 16"), std::string::npos);
+  q = p;
+  q.seconds = 5.0f;
+  EXPECT_NE(message(q).find("seconds must be between"), std::string::npos);
+  q = p;
+  q.sflow_steps = 0;
+  EXPECT_NE(message(q).find("step budgets"), std::string::npos);
+
+  std::atomic<bool> cancel{true};
+  p.cancel = &cancel;
+  EXPECT_THROW(g->generate(p), Cancelled);
+  EXPECT_THROW(Generator::load((root / "absent.umf").string()), DataError);
+}

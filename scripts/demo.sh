@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The main job: installs what is missing, builds, and runs the product on its
-# embedded defaults. Today that is the synthetic choreography corpus: a sample
-# is generated, checked for physical validity, and clips are written as BVH
-# files under out/ that Blender (File > Import > BVH) or any BVH viewer opens.
+# embedded defaults. Until a default model is embedded that is the synthetic
+# choreography corpus: a sample is generated, checked for physical validity,
+# and clips are written as BVH files under out/ that Blender (File > Import >
+# BVH) or any BVH viewer opens.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh

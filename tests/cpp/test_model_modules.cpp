@@ -105,6 +105,26 @@ TEST_F(MotionVaeTest, ShapesAndPaddingInvariance) {
   EXPECT_NEAR(z.std().item<double>(), 0.3, 0.01);
 }
 
+TEST_F(MotionVaeTest, FramePatchesKeepPaddingInvarianceAndLength) {
+  auto c = tiny_config();
+  c.vae_frame_patch = 4;
+  MotionVae vae(c);
+  vae->eval();
+  // 13 frames: the last token holds one real frame and three of padding.
+  auto x = torch::randn({1, 13, 262});
+  auto alone = vae->encode(x, {});
+  auto batch = torch::cat({torch::constant_pad_nd(x, {0, 0, 0, 7}), torch::randn({1, 20, 262})});
+  auto valid = torch::ones({2, 20}, torch::kBool);
+  valid[0].slice(0, 13).fill_(false);
+  auto padded = vae->encode(batch, valid);
+  EXPECT_LT(max_abs_diff(alone.mu[0], padded.mu[0]), 1e-5);
+  auto dec = vae->decode(alone.mu, 13);
+  EXPECT_EQ(dec.sizes(), (std::vector<int64_t>{1, 13, 262}));
+  EXPECT_LT(max_abs_diff(dec[0], vae->decode(padded.mu, 20, valid)[0].slice(0, 0, 13)), 1e-4);
+  // Frames of one token are decoded by different output rows, so they differ.
+  EXPECT_GT(max_abs_diff(dec[0][0], dec[0][1]), 1e-4);
+}
+
 namespace {
 // A clip whose velocity block is the true position difference: the rest pose
 // translated by `step` per frame; contacts all set to `contact`.

@@ -34,3 +34,16 @@ def small_corpus(tmp_path_factory, run_umf):
     run_umf("data", "synth", "--out", out, "--seed", 3, "--singles", 80, "--pairs", 40, "--groups", 4,
             check_code=0)
     return out
+
+
+@pytest.fixture(scope="session")
+def tiny_model(tmp_path_factory, run_umf, small_corpus):
+    """A tiny model trained here on the small corpus: the CLI's behaviour
+    (format, determinism, errors) does not depend on the model's quality."""
+    work = tmp_path_factory.mktemp("tiny-model")
+    model = work / "tiny.umf"
+    run_umf("train", "--data", small_corpus, "--work", work / "train", "--out", model,
+            "--config", ROOT / "tests" / "fixtures" / "tiny_model_config.json",
+            "--vae-steps", 30, "--pflow-steps", 30, "--sflow-steps", 30, "--vae-batch", 8, "--flow-batch", 8,
+            "--threads", 1, "--quiet", check_code=0)
+    return model

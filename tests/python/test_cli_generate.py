@@ -1,26 +1,25 @@
-"""`umf generate` end to end on the embedded default model: the JSON scene
-format, determinism, and every documented bad input."""
+"""`umf generate` end to end: synthetic corpus -> `umf train` (a tiny model)
+-> `umf generate`; the JSON scene format, determinism, and every documented
+bad input."""
 import json
-import os
-import pathlib
 
 import numpy as np
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-MODEL = pathlib.Path(os.environ.get("UMF_MODEL", ROOT / "samples" / "models" / "umf-default.umf"))
 
-pytestmark = pytest.mark.skipif(not MODEL.exists(), reason=f"no model at {MODEL}")
+@pytest.fixture(scope="module")
+def model(tiny_model):
+    return tiny_model
 
 
-def generate(run_umf, out, *extra, code=0, prompt="a person walks forward", agents=2, seconds=4, seed=7):
+def generate(run_umf, model, out, *extra, code=0, prompt="a person walks forward", agents=2, seconds=4, seed=7):
     return run_umf("generate", "--prompt", prompt, "--agents", agents, "--seconds", seconds, "--seed", seed,
-                   "--out", out, "--model", MODEL, "--quiet", *extra, check_code=code)
+                   "--out", out, "--model", model, "--quiet", *extra, check_code=code)
 
 
-def test_scene_json_layout(run_umf, tmp_path):
+def test_scene_json_layout(run_umf, model, tmp_path):
     out = tmp_path / "scene.json"
-    generate(run_umf, out, prompt="two people shake hands")
+    generate(run_umf, model, out, prompt="two people shake hands")
     scene = json.loads(out.read_text())
     assert scene["format"] == "umf-scene"
     assert len(scene["joint_names"]) == 22 and scene["joint_names"][0] == "pelvis"
@@ -32,20 +31,20 @@ def test_scene_json_layout(run_umf, tmp_path):
     assert np.isfinite(positions).all()
 
 
-def test_same_seed_same_bytes_other_seed_other_motion(run_umf, tmp_path):
+def test_same_seed_same_bytes_other_seed_other_motion(run_umf, model, tmp_path):
     a, b, c = tmp_path / "a.json", tmp_path / "b.json", tmp_path / "c.json"
-    generate(run_umf, a)
-    generate(run_umf, b)
-    generate(run_umf, c, seed=8)
+    generate(run_umf, model, a)
+    generate(run_umf, model, b)
+    generate(run_umf, model, c, seed=8)
     assert a.read_bytes() == b.read_bytes()
     pa = np.array(json.loads(a.read_text())["agents"][0]["positions"])
     pc = np.array(json.loads(c.read_text())["agents"][0]["positions"])
     assert np.abs(pa - pc).max() > 0.01
 
 
-def test_budgets_and_unknown_words(run_umf, tmp_path):
+def test_budgets_and_unknown_words(run_umf, model, tmp_path):
     out = tmp_path / "budget.json"
-    result = generate(run_umf, out, "--pflow-steps", "5,2", "--sflow-steps", "3", "--guidance", "2",
+    result = generate(run_umf, model, out, "--pflow-steps", "5,2", "--sflow-steps", "3", "--guidance", "2",
                       prompt="a person zorbles forward", agents=3)
     scene = json.loads(out.read_text())
     assert len(scene["agents"]) == 3
@@ -60,34 +59,34 @@ def test_budgets_and_unknown_words(run_umf, tmp_path):
     (["--seconds", "600"], "seconds must be between"),
     (["--pflow-steps", "5"], "--pflow-steps must be LOW,HIGH"),
 ])
-def test_bad_arguments_exit_2_and_write_nothing(run_umf, tmp_path, args, needle):
+def test_bad_arguments_exit_2_and_write_nothing(run_umf, model, tmp_path, args, needle):
     out = tmp_path / "bad.json"
-    result = run_umf("generate", "--prompt", "a person walks", "--out", out, "--model", MODEL, "--quiet", *args)
+    result = run_umf("generate", "--prompt", "a person walks", "--out", out, "--model", model, "--quiet", *args)
     assert result.returncode == 2, result.stderr
     assert needle in result.stderr
     assert not out.exists()
 
 
-def test_empty_prompt(run_umf, tmp_path):
+def test_empty_prompt(run_umf, model, tmp_path):
     out = tmp_path / "empty.json"
-    result = run_umf("generate", "--prompt", "   ", "--out", out, "--model", MODEL, "--quiet")
+    result = run_umf("generate", "--prompt", "   ", "--out", out, "--model", model, "--quiet")
     assert result.returncode == 2 and "prompt is empty" in result.stderr
     assert not out.exists()
 
 
-def test_missing_and_corrupt_model_exit_3(run_umf, tmp_path):
+def test_missing_and_corrupt_model_exit_3(run_umf, model, tmp_path):
     out = tmp_path / "x.json"
     result = run_umf("generate", "--prompt", "walk", "--out", out, "--model", tmp_path / "none.umf")
     assert result.returncode == 3 and "none.umf" in result.stderr
     corrupt = tmp_path / "corrupt.umf"
-    corrupt.write_bytes(MODEL.read_bytes()[:5000])
+    corrupt.write_bytes(model.read_bytes()[:5000])
     result = run_umf("generate", "--prompt", "walk", "--out", out, "--model", corrupt)
     assert result.returncode == 3 and "corrupt.umf" in result.stderr
     assert not out.exists()
 
 
-def test_unwritable_output_fails_before_work(run_umf, tmp_path):
-    result = run_umf("generate", "--prompt", "walk", "--out", "/nonexistent-dir/x.json", "--model", MODEL)
+def test_unwritable_output_fails_before_work(run_umf, model, tmp_path):
+    result = run_umf("generate", "--prompt", "walk", "--out", "/nonexistent-dir/x.json", "--model", model)
     assert result.returncode == 3 and "output folder does not exist" in result.stderr
-    result = run_umf("generate", "--prompt", "walk", "--out", tmp_path / "x.bvhx", "--model", MODEL)
+    result = run_umf("generate", "--prompt", "walk", "--out", tmp_path / "x.bvhx", "--model", model)
     assert result.returncode == 2

@@ -44,6 +44,11 @@ if(UMF_BLENDER AND EXISTS /usr/share/assimp/models/BVH/01_01.bvh)
   set_tests_properties(bvh_write_cmu PROPERTIES FIXTURES_SETUP cmu_bvh)
   add_test(NAME blender_bvh_import COMMAND ${UMF_BLENDER} -b --factory-startup --python-exit-code 1 -P ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_bvh_in_blender.py -- ${CMAKE_CURRENT_BINARY_DIR}/cmu_01_01.bvh ${CMAKE_CURRENT_BINARY_DIR}/cmu_01_01.json)
   set_tests_properties(blender_bvh_import PROPERTIES FIXTURES_REQUIRED cmu_bvh TIMEOUT 300)
+  # A clip of the synthetic corpus, written as BVH and opened in Blender too.
+  add_test(NAME corpus_clip_bvh COMMAND sh -c "$<TARGET_FILE:umf> data synth --out ${CMAKE_CURRENT_BINARY_DIR}/blender_corpus --seed 9 --singles 3 --pairs 0 --groups 0 --threads 1 && $<TARGET_FILE:umf> data bvh --clip ${CMAKE_CURRENT_BINARY_DIR}/blender_corpus/humanml3d/new_joints/000000.npy --out ${CMAKE_CURRENT_BINARY_DIR}/corpus_000000.bvh --positions-json ${CMAKE_CURRENT_BINARY_DIR}/corpus_000000.json")
+  set_tests_properties(corpus_clip_bvh PROPERTIES FIXTURES_SETUP corpus_bvh)
+  add_test(NAME blender_corpus_bvh_import COMMAND ${UMF_BLENDER} -b --factory-startup --python-exit-code 1 -P ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_bvh_in_blender.py -- ${CMAKE_CURRENT_BINARY_DIR}/corpus_000000.bvh ${CMAKE_CURRENT_BINARY_DIR}/corpus_000000.json)
+  set_tests_properties(blender_corpus_bvh_import PROPERTIES FIXTURES_REQUIRED corpus_bvh TIMEOUT 300)
 endif()
 umf_test(test_choreography)
 add_test(NAME pytest_cli_generate

@@ -107,6 +107,8 @@ glm::quat yaw_quat(float yaw);
 
 // The neutral standing pose of a body: feet under the hips, arms hanging.
 Pose stand_pose(const Body& body);
+// Fists up in front of the face, knees slightly bent: the fighting stance.
+Pose guard_pose(const Body& body);
 // Arm hanging beside the body (chest frame, relative to the shoulder).
 glm::vec3 hanging_wrist(const Body& body);
 // The same hanging arm for a chest pitched forward by chest_pitch radians

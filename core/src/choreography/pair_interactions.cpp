@@ -37,17 +37,6 @@ Action custom(const std::string& name, float duration, std::function<Pose(float)
   return a;
 }
 
-Pose guard(const Body& body) {
-  Pose p = stand_pose(body);
-  for (int i = 0; i < 2; ++i) {
-    p.arm[i].wrist = {-0.1f, 0.02f, 0.28f};
-    p.arm[i].pole = {0.6f, -1.0f, -0.2f};
-  }
-  p.pelvis.y -= 0.04f;
-  p.spine.x = 0.1f;
-  return p;
-}
-
 // Forward distance from the body at which the wrist can reach a point `drop`
 // below the shoulder on the body's midline, with a forward lean.
 float reach_forward(const Body& b, float drop, float extension = 0.93f) {
@@ -273,7 +262,7 @@ PairScene generate_pair_scene(uint64_t seed, float fps, const std::string& inter
     if (kick) {
       a.timeline.actions.push_back(make_single_action("kick", A, rng, limb == kRight ? "right" : "left"));
       float hit = 0.98f, dk = a.timeline.actions.back().duration;
-      Pose g = guard(B);
+      Pose g = guard_pose(B);
       b.timeline.actions.push_back(custom("block", dk, [=](float t) {
         Pose p = blend(stand_pose(B), g, envelope(t, 0.0f, 0.4f, dk, 0.4f));
         float w = envelope(t, hit - 0.35f, 0.25f, hit + 0.35f, 0.3f);
@@ -287,7 +276,7 @@ PairScene generate_pair_scene(uint64_t seed, float fps, const std::string& inter
                   "someone throws a " + leg + " kick and the other person defends.",
                   "two people spar, one kicking and the other blocking."};
     } else {
-      Pose ga = guard(A), gb = guard(B);
+      Pose ga = guard_pose(A), gb = guard_pose(B);
       auto fighter = [=](const Body& body, const Pose& g, bool attacks_first, uint64_t style) {
         return custom(kind, d, [=](float t) {
           Pose p = blend(stand_pose(body), g, envelope(t, 0.0f, 0.5f, d, 0.5f));
@@ -470,7 +459,7 @@ PairScene generate_pair_scene(uint64_t seed, float fps, const std::string& inter
       auto path = std::make_shared<const BodyPath>([vx, activity](float t) { return activity(t) * glm::vec3(vx, 0, 0); },
                                                    [yaw, activity](float t) { return activity(t) * yaw; }, -1.0f, d + 2.0f);
       Action c = custom(kind, d, gait_controller(p->body, g, path, activity));
-      Pose gp = guard(p->body);
+      Pose gp = guard_pose(p->body);
       auto base = c.pose;
       bool fists = rng.chance(0.5f);
       if (fists)

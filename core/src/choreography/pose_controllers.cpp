@@ -159,6 +159,18 @@ Pose stand_pose(const Body& body) {
   return p;
 }
 
+// Fists up in front of the face, knees slightly bent: the fighting stance.
+Pose guard_pose(const Body& body) {
+  Pose p = stand_pose(body);
+  for (int i = 0; i < 2; ++i) {
+    p.arm[i].wrist = {-0.1f, 0.02f, 0.28f};
+    p.arm[i].pole = {0.6f, -1.0f, -0.2f};
+  }
+  p.pelvis.y -= 0.04f;
+  p.spine.x = 0.1f;
+  return p;
+}
+
 namespace {
 glm::vec3 any_perpendicular(const glm::vec3& v) {
   glm::vec3 a = std::abs(v.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);

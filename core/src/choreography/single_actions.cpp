@@ -64,17 +64,6 @@ std::function<float(float)> turn_profile(float angle, float d) {
   return [angle, d](float t) { return t < 0 || t > d ? 0.0f : angle / d * (1.0f - std::cos(2.0f * kPi * t / d)); };
 }
 
-Pose guard_pose(const Body& body) {
-  Pose p = stand_pose(body);
-  for (int i = 0; i < 2; ++i) {
-    p.arm[i].wrist = {-0.1f, 0.02f, 0.28f};
-    p.arm[i].pole = {0.6f, -1.0f, -0.2f};
-  }
-  p.pelvis.y -= 0.04f;
-  p.spine.x = 0.1f;
-  return p;
-}
-
 Action walk_like(const std::string& name, const Body& body, Rng& rng, const std::string& side) {
   GaitParams g;
   Action a;

@@ -38,6 +38,7 @@ add_library(umf_model
   src/model/latent_stats.cpp
   src/model/trainer.cpp
   src/model/generator.cpp
+  src/model/vae_check.cpp
 )
 target_include_directories(umf_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(umf_model PUBLIC umf_core ${TORCH_LIBRARIES})

@@ -2,9 +2,17 @@
 add_library(umf_retarget
   src/skeleton.cpp
   src/kinematics.cpp
+  src/foot_lock.cpp
   src/bvh.cpp
   src/atomic_file.cpp
   src/scene.cpp
+  src/rig.cpp
+  src/export.cpp
+  src/rig_io.cpp
+  src/bone_map.cpp
+  src/retarget.cpp
+  src/fbx.cpp
+  src/gltf.cpp
 )
 target_include_directories(umf_retarget PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(umf_retarget PUBLIC glm::glm nlohmann_json::nlohmann_json PRIVATE assimp::assimp)

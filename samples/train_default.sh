@@ -20,7 +20,7 @@ fi
 resume=()
 [ -f "$work/train/checkpoint.pt" ] && resume=(--resume)
 "$umf" train --data "$work/corpus" --work "$work/train" --out "$work/umf-default.umf" \
-  --preset small --seed 1 --threads 2 \
-  --vae-steps 1500 --vae-batch 32 --vae-lr 2e-4 \
-  --pflow-steps 1500 --sflow-steps 500 --flow-batch 64 --flow-lr 2e-4 \
+  --preset small --seed 1 --threads "${UMF_TRAIN_THREADS:-2}" \
+  --vae-steps 2200 --vae-batch 32 --vae-lr 2e-4 \
+  --pflow-steps 1600 --sflow-steps 500 --flow-batch 64 --flow-lr 2e-4 \
   --checkpoint-every 100 "${resume[@]}"

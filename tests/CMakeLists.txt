@@ -54,3 +54,36 @@ umf_test(test_choreography)
 add_test(NAME pytest_cli_generate
   COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_cli_generate.py)
 set_tests_properties(pytest_cli_generate PROPERTIES ENVIRONMENT "UMF_BIN=$<TARGET_FILE:umf>" TIMEOUT 900)
+# --- export (FBX, glTF) ---
+# The FBX and glTF writers, re-imported with Assimp; then the same kind of
+# files opened in Blender's own FBX and glTF importers.
+umf_test(test_export)
+target_link_libraries(test_export PRIVATE assimp::assimp)
+add_executable(export_fixture cpp/export_fixture.cpp)
+target_link_libraries(export_fixture PRIVATE umf_retarget)
+if(UMF_BLENDER)
+  set(UMF_EXPORT_DIR ${CMAKE_CURRENT_BINARY_DIR}/export_fixture)
+  add_test(NAME export_fixture_files COMMAND export_fixture ${UMF_EXPORT_DIR})
+  set_tests_properties(export_fixture_files PROPERTIES FIXTURES_SETUP export_files)
+  add_test(NAME blender_export_import COMMAND ${UMF_BLENDER} -b --factory-startup --python-exit-code 1 -P ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_export_in_blender.py -- ${UMF_EXPORT_DIR}/expected.json ${UMF_EXPORT_DIR}/scene.fbx ${UMF_EXPORT_DIR}/scene_zup.fbx ${UMF_EXPORT_DIR}/scene_cm.fbx ${UMF_EXPORT_DIR}/scene.glb ${UMF_EXPORT_DIR}/scene.gltf)
+  set_tests_properties(blender_export_import PROPERTIES FIXTURES_REQUIRED export_files TIMEOUT 600)
+endif()
+# --- retarget (rigs, bone maps) ---
+umf_test(test_retarget)
+if(UMF_BLENDER)
+  # Blender's human metarig as rig JSON and FBX, then the Metarig tests on it.
+  set(UMF_METARIG_DIR ${CMAKE_CURRENT_BINARY_DIR}/metarig)
+  add_test(NAME blender_export_metarig
+    COMMAND ${UMF_BLENDER} -b --factory-startup --python-exit-code 1
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/blender/export_metarig.py -- ${UMF_METARIG_DIR})
+  set_tests_properties(blender_export_metarig PROPERTIES FIXTURES_SETUP metarig TIMEOUT 600)
+  add_test(NAME retarget_metarig COMMAND test_retarget --gtest_filter=Metarig.*)
+  set_tests_properties(retarget_metarig PROPERTIES FIXTURES_REQUIRED metarig
+    ENVIRONMENT "UMF_METARIG_DIR=${UMF_METARIG_DIR}" SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" TIMEOUT 300)
+endif()
+# --- rotation solving, foot locking ---
+umf_test(test_solve)
+# --- export through the CLI (generate/export to BVH, FBX, glTF; retarget) ---
+add_test(NAME pytest_cli_export
+  COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_cli_export.py)
+set_tests_properties(pytest_cli_export PROPERTIES ENVIRONMENT "UMF_BIN=$<TARGET_FILE:umf>" TIMEOUT 900)

@@ -1,4 +1,5 @@
 #include "umf/retarget/bvh.h"
+#include "umf/retarget/rig.h"
 
 #include <algorithm>
 #include <cctype>
@@ -14,6 +15,7 @@
 #include <assimp/Importer.hpp>
 #include <assimp/scene.h>
 #include <glm/geometric.hpp>
+#include <glm/gtc/constants.hpp>
 #include <glm/gtc/matrix_access.hpp>
 #include <glm/gtx/quaternion.hpp>
 
@@ -551,35 +553,38 @@ JointMotion map_to_smpl22(const BvhClip& clip, const BvhMapOptions& options, Bvh
   return out;
 }
 
-void write_bvh(const std::string& path, const RotationMotion& motion, const BvhWriteOptions& options) {
-  if (motion.num_frames() < 1) throw InvalidArgument("write_bvh: the motion has no frames (" + path + ")");
-  if (static_cast<int>(motion.root_positions.size()) != motion.num_frames())
-    throw InvalidArgument("write_bvh: root positions and rotations differ in length (" + path + ")");
-  if (!(motion.fps > 0.0f)) throw InvalidArgument("write_bvh: fps must be positive (" + path + ")");
+void write_bvh(const std::string& path, const RigAnimation& motion, const BvhWriteOptions& options) {
+  validate_animation(motion, path);
   const double scale = options.units == BvhUnits::kCentimetres ? 100.0 : 1.0;
-  const auto& names = smpl_joint_names();
-  const auto& parents = smpl_parents();
-  const auto& o = motion.skeleton.offsets;
+  const Rig& rig = motion.rig;
+  // Z up: the whole motion turned +90 degrees about X (Y -> Z); only the
+  // root's translation and rotation change, the children stay in its frame.
+  const glm::quat to_up = options.up == BvhUpAxis::kZ ? glm::angleAxis(glm::half_pi<float>(), glm::vec3(1, 0, 0))
+                                                       : glm::quat(1, 0, 0, 0);
+  std::vector<std::vector<int>> children(rig.bone_count());
+  for (int b = 1; b < rig.bone_count(); ++b) children[rig.parents[b]].push_back(b);
+  auto bvh_name = [](std::string n) {
+    for (char& c : n)
+      if (std::isspace(static_cast<unsigned char>(c))) c = '_';
+    return n;
+  };
 
   std::string s = "HIERARCHY\n";
-  // Children in SMPL order; depth-first output order is recorded for MOTION.
-  std::vector<int> order;
-  std::function<void(int, int)> emit = [&](int j, int depth) {
+  std::vector<int> order;  // depth-first output order, the column order of MOTION
+  std::function<void(int, int)> emit = [&](int b, int depth) {
     std::string pad(static_cast<size_t>(depth) * 2, ' ');
-    s += pad + (j == 0 ? "ROOT " : "JOINT ") + names[j] + "\n" + pad + "{\n";
-    append(s, (pad + "  OFFSET %.6f %.6f %.6f\n").c_str(), o[j].x * scale, o[j].y * scale, o[j].z * scale);
-    s += pad + (j == 0 ? "  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n"
+    glm::vec3 o = b == 0 ? to_up * rig.rest_translations[0] : rig.rest_translations[b];
+    s += pad + (b == 0 ? "ROOT " : "JOINT ") + bvh_name(rig.bone_names[b]) + "\n" + pad + "{\n";
+    append(s, (pad + "  OFFSET %.6f %.6f %.6f\n").c_str(), o.x * scale, o.y * scale, o.z * scale);
+    s += pad + (b == 0 ? "  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n"
                        : "  CHANNELS 3 Zrotation Yrotation Xrotation\n");
-    order.push_back(j);
-    bool leaf = true;
-    for (int c = 1; c < kNumJoints; ++c)
-      if (parents[c] == j) {
-        leaf = false;
-        emit(c, depth + 1);
-      }
-    if (leaf) {
-      // The end of the bone: 10 cm up for the head, half the last bone for hands and toes.
-      glm::vec3 end = j == kHead ? glm::vec3(0.0f, 0.10f, 0.0f) : 0.5f * o[j];
+    order.push_back(b);
+    for (int c : children[b]) emit(c, depth + 1);
+    if (children[b].empty()) {
+      // The end of the bone: 10 cm up for a head, else half the bone's own offset.
+      const glm::vec3& own = rig.rest_translations[b];
+      bool head = rig.bone_names[b] == "head" || glm::length(own) < 1e-4f;
+      glm::vec3 end = head ? glm::vec3(0.0f, 0.10f, 0.0f) : 0.5f * own;
       s += pad + "  End Site\n" + pad + "  {\n";
       append(s, (pad + "    OFFSET %.6f %.6f %.6f\n").c_str(), end.x * scale, end.y * scale, end.z * scale);
       s += pad + "  }\n";
@@ -592,19 +597,23 @@ void write_bvh(const std::string& path, const RotationMotion& motion, const BvhW
   std::snprintf(buf, sizeof(buf), "%.8f", 1.0 / motion.fps);
   s += "MOTION\nFrames: " + std::to_string(motion.num_frames()) + "\nFrame Time: " + buf + "\n";
   for (int t = 0; t < motion.num_frames(); ++t) {
-    const glm::vec3& root = motion.root_positions[t];
-    for (float v : {root.x, root.y, root.z})
-      if (!std::isfinite(v)) throw InvalidArgument("write_bvh: NaN or Inf root position at frame " + std::to_string(t));
+    const glm::vec3 root = to_up * motion.root_translations[t];
     append(s, "%.6f %.6f %.6f", root.x * scale, root.y * scale, root.z * scale);
-    for (int j : order) {
-      glm::vec3 e = euler_zyx_degrees(motion.rotations[t][j]);
-      if (!std::isfinite(e.x) || !std::isfinite(e.y) || !std::isfinite(e.z))
-        throw InvalidArgument("write_bvh: NaN rotation of " + names[j] + " at frame " + std::to_string(t));
+    for (int b : order) {
+      glm::vec3 e = euler_zyx_degrees(b == 0 ? to_up * motion.rotations[t][0] : motion.rotations[t][b]);
       append(s, " %.6f %.6f %.6f", e.z, e.y, e.x);
     }
     s += "\n";
   }
   write_file_atomic(path, s);
+}
+
+void write_bvh(const std::string& path, const RotationMotion& motion, const BvhWriteOptions& options) {
+  if (motion.num_frames() < 1) throw InvalidArgument("write_bvh: the motion has no frames (" + path + ")");
+  if (static_cast<int>(motion.root_positions.size()) != motion.num_frames())
+    throw InvalidArgument("write_bvh: root positions and rotations differ in length (" + path + ")");
+  if (!(motion.fps > 0.0f)) throw InvalidArgument("write_bvh: fps must be positive (" + path + ")");
+  write_bvh(path, smpl_rig_animation(motion, "agent"), options);
 }
 
 }  // namespace umf

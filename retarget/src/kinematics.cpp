@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_access.hpp>
 #include <glm/gtx/quaternion.hpp>
 #include <glm/mat3x3.hpp>
+
+#include "umf/error.h"
 
 namespace umf {
 namespace {
@@ -23,6 +26,8 @@ glm::mat3 frame_from(const glm::vec3& a, const glm::vec3& b) {
   return glm::mat3(x, y, z);
 }
 
+}  // namespace
+
 glm::quat rotation_between_frames(const glm::vec3& rest_a, const glm::vec3& rest_b, const glm::vec3& obs_a,
                                   const glm::vec3& obs_b) {
   glm::mat3 r = frame_from(rest_a, rest_b);
@@ -30,8 +35,7 @@ glm::quat rotation_between_frames(const glm::vec3& rest_a, const glm::vec3& rest
   return glm::normalize(glm::quat_cast(o * glm::transpose(r)));
 }
 
-// Shortest rotation taking direction a onto direction b.
-glm::quat swing(const glm::vec3& a, const glm::vec3& b) {
+glm::quat shortest_rotation(const glm::vec3& a, const glm::vec3& b) {
   glm::vec3 an = glm::normalize(a), bn = glm::normalize(b);
   float d = glm::dot(an, bn);
   if (d < -0.999999f) {
@@ -42,21 +46,238 @@ glm::quat swing(const glm::vec3& a, const glm::vec3& b) {
   return glm::rotation(an, bn);
 }
 
-bool usable(const glm::vec3& v) { return glm::length(v) > 1e-7f; }
-
-// Hinge axes in rest coordinates: knees bend about +X, elbows about -Y (left)
-// and +Y (right), so the bend normal cross(upper, lower) points along them.
-glm::vec3 rest_hinge_axis(int upper_joint) {
-  switch (upper_joint) {
+// Knees bend with the shin going back and elbows with the forearm going
+// forward, each about the axis perpendicular to the upper bone and the body's
+// forward axis (+Z), the way rigs set up these hinges.
+glm::vec3 limb_bend_normal(const Skeleton& s, int limb_root) {
+  const glm::vec3 forward(0.0f, 0.0f, 1.0f);
+  switch (limb_root) {
     case kLeftHip:
     case kRightHip:
-      return {1, 0, 0};
+      return glm::normalize(glm::cross(forward, s.offsets[limb_root + 3]));  // the knee
     case kLeftShoulder:
-      return {0, -1, 0};
     case kRightShoulder:
-      return {0, 1, 0};
+      return glm::normalize(glm::cross(s.offsets[limb_root + 2], forward));  // the elbow
     default:
-      return {0, 0, 0};
+      return {0.0f, 0.0f, 0.0f};
+  }
+}
+
+namespace {
+
+bool usable(const glm::vec3& v) { return glm::length(v) > 1e-7f; }
+
+bool finite(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+
+float wrap_angle(float a) {
+  const float two_pi = 2.0f * glm::pi<float>();
+  a = std::fmod(a + glm::pi<float>(), two_pi);
+  if (a < 0.0f) a += two_pi;
+  return a - glm::pi<float>();
+}
+
+float smooth01(float x) {
+  x = std::clamp(x, 0.0f, 1.0f);
+  return x * x * (3.0f - 2.0f * x);
+}
+
+// The one child whose direction a joint's rotation sets; -1 for leaves and
+// for the pelvis and chest, which are fitted to all of their children.
+const std::array<int, kNumJoints>& aimed_child() {
+  static const std::array<int, kNumJoints> table = [] {
+    std::array<int, kNumJoints> child{}, count{};
+    child.fill(-1);
+    const auto& parents = smpl_parents();
+    for (int c = 1; c < kNumJoints; ++c) {
+      if (count[parents[c]]++ == 0) child[parents[c]] = c;
+    }
+    for (int j = 0; j < kNumJoints; ++j)
+      if (count[j] > 1) child[j] = -1;
+    return child;
+  }();
+  return table;
+}
+
+// Least-squares rotation taking the rest vectors onto the observed ones, by
+// the fixed-point iteration of Mueller et al. (2016) started from q: robust,
+// a few iterations from a good start, exact when the vectors are rigid.
+glm::quat fit_rotation(glm::quat q, const glm::vec3* rest, const glm::vec3* observed, int n) {
+  for (int iteration = 0; iteration < 20; ++iteration) {
+    glm::vec3 torque(0.0f);
+    float alignment = 0.0f;
+    for (int i = 0; i < n; ++i) {
+      glm::vec3 r = q * rest[i];
+      torque += glm::cross(r, observed[i]);
+      alignment += glm::dot(r, observed[i]);
+    }
+    glm::vec3 omega = torque / (std::abs(alignment) + 1e-12f);
+    float angle = glm::length(omega);
+    if (!(angle > 1e-7f)) break;
+    q = glm::normalize(glm::angleAxis(angle, omega / angle) * q);
+  }
+  return q;
+}
+
+// Global rotation of a branching joint (pelvis or chest) fitted to all of its
+// children: a frame from the left-right line and the upward child to start,
+// then the least-squares fit from `origin`, which is where the joint stands.
+glm::quat fit_branching_joint(int joint, const glm::vec3& origin, const JointPositions& p, const Skeleton& s,
+                              const glm::quat& fallback) {
+  const int left = joint == kPelvis ? kLeftHip : kLeftCollar;
+  const int right = joint == kPelvis ? kRightHip : kRightCollar;
+  const int up = joint == kPelvis ? kSpine1 : kNeck;
+  const auto& o = s.offsets;
+  glm::quat start = fallback;
+  glm::vec3 across = p[left] - p[right], upward = p[up] - origin;
+  if (usable(across) && usable(upward) && usable(glm::cross(across, upward)))
+    start = rotation_between_frames(o[left] - o[right], o[up], across, upward);
+  const glm::vec3 rest[3] = {o[left], o[right], o[up]};
+  const glm::vec3 observed[3] = {p[left] - origin, p[right] - origin, p[up] - origin};
+  return fit_rotation(start, rest, observed, 3);
+}
+
+bool is_limb_root(int j) { return j == kLeftHip || j == kRightHip || j == kLeftShoulder || j == kRightShoulder; }
+
+// g turned about `axis` (unit, world) so that g * lateral is level: the
+// solution nearest to no turn. Fades out where the axis is near vertical and
+// the level condition says nothing.
+glm::quat level_about_axis(const glm::quat& g, const glm::vec3& axis, const glm::vec3& lateral) {
+  glm::vec3 v = g * lateral;
+  glm::vec3 along = glm::dot(v, axis) * axis;
+  glm::vec3 across = v - along;
+  glm::vec3 side = glm::cross(axis, across);
+  // Height of the turned lateral axis: along.y + cos(a) across.y + sin(a) side.y.
+  float c = along.y, a = across.y, b = side.y;
+  float r = std::sqrt(a * a + b * b);
+  float weight = smooth01((r - 0.05f) / 0.15f);
+  if (weight <= 0.0f) return g;
+  float phase = std::atan2(b, a);
+  float ratio = -c / r;
+  float angle;
+  if (ratio >= 1.0f) {
+    angle = phase;
+  } else if (ratio <= -1.0f) {
+    angle = phase + glm::pi<float>();
+  } else {
+    float spread = std::acos(ratio);
+    float a1 = wrap_angle(phase + spread), a2 = wrap_angle(phase - spread);
+    angle = std::abs(a1) < std::abs(a2) ? a1 : a2;
+  }
+  return glm::normalize(glm::angleAxis(weight * wrap_angle(angle), axis) * g);
+}
+
+// Local rotations of one frame. `hint` (may be null) supplies what positions
+// leave open; positions win wherever they determine a rotation.
+JointRotations solve_frame(const JointPositions& p, const Skeleton& skeleton, const JointRotations* hint,
+                           bool level_feet) {
+  const auto& o = skeleton.offsets;
+  const auto& parents = smpl_parents();
+  const auto& aim = aimed_child();
+  const glm::quat identity(1, 0, 0, 0);
+  std::array<glm::quat, kNumJoints> g{};  // global rotations solved so far
+  JointPositions q{};                      // where the solved skeleton puts each joint
+  q[kPelvis] = p[kPelvis];
+  g[kPelvis] = fit_branching_joint(kPelvis, p[kPelvis], p, skeleton, identity);
+  // The chest from the observed joints, for spreading the spine twist; it is
+  // refitted from the solved spine's end below.
+  const glm::quat chest_guess = fit_branching_joint(kSpine3, p[kSpine3], p, skeleton, g[kPelvis]);
+
+  for (int j = 1; j < kNumJoints; ++j) {
+    const int parent = parents[j];
+    q[j] = q[parent] + g[parent] * o[j];
+    if (j == kSpine3) {
+      g[j] = fit_branching_joint(kSpine3, q[j], p, skeleton, chest_guess);
+      continue;
+    }
+    glm::quat prior = glm::normalize(g[parent] * (hint ? (*hint)[j] : identity));
+    const int child = aim[j];
+    if (child < 0) {  // leaf: nothing in the positions sets it
+      g[j] = prior;
+      continue;
+    }
+    // Without hints the spine twist is spread evenly between pelvis and chest.
+    if (!hint && (j == kSpine1 || j == kSpine2))
+      prior = glm::slerp(g[kPelvis], chest_guess, j == kSpine1 ? 1.0f / 3.0f : 2.0f / 3.0f);
+    // Aim from where the joint stands at the observed child, so errors do not
+    // accumulate down the chain.
+    glm::vec3 dir = p[child] - q[j];
+    glm::vec3 rest_dir = prior * o[child];
+    if (!usable(dir) || !usable(rest_dir)) {
+      g[j] = prior;
+      continue;
+    }
+    glm::quat aimed = glm::normalize(shortest_rotation(rest_dir, dir) * prior);
+    if (is_limb_root(j)) {
+      // Hip and shoulder twist from the knee and elbow bend plane, where the
+      // bend is clear enough to define it.
+      glm::vec3 lower = p[aim[child]] - p[child];
+      glm::vec3 bend = glm::cross(dir, lower);
+      float sin_bend = usable(lower) ? glm::length(bend) / (glm::length(dir) * glm::length(lower)) : 0.0f;
+      float w = smooth01((sin_bend - 0.01f) / 0.07f);
+      // A slight bend against the prior's hinge is more likely an
+      // overstretched, nearly straight limb than a twist of more than 90
+      // degrees, and trusting it would flip the limb round; a clear bend
+      // (over about 20 degrees) is trusted whatever the prior says.
+      glm::vec3 hinge = aimed * limb_bend_normal(skeleton, j);
+      if (w > 0.0f) {
+        float agreement = smooth01((glm::dot(glm::normalize(bend), hinge) + 0.5f) / 0.5f);
+        w *= std::max(agreement, smooth01((sin_bend - 0.15f) / 0.2f));
+      }
+      if (w > 0.0f) {
+        glm::quat hinged = rotation_between_frames(o[child], limb_bend_normal(skeleton, j), dir, bend);
+        if (glm::dot(hinged, aimed) < 0.0f) hinged = -hinged;
+        aimed = glm::normalize(glm::slerp(aimed, hinged, w));
+      }
+    } else if (!hint && level_feet && (j == kLeftAnkle || j == kRightAnkle)) {
+      aimed = level_about_axis(aimed, glm::normalize(dir), glm::vec3(1, 0, 0));
+    }
+    g[j] = aimed;
+  }
+
+  JointRotations local{};
+  local[0] = g[0];
+  for (int j = 1; j < kNumJoints; ++j) local[j] = glm::normalize(glm::inverse(g[parents[j]]) * g[j]);
+  return local;
+}
+
+// Consecutive frames in the same quaternion hemisphere, joint by joint.
+void align_hemispheres(std::vector<JointRotations>& rotations) {
+  for (size_t t = 1; t < rotations.size(); ++t)
+    for (int j = 0; j < kNumJoints; ++j)
+      if (glm::dot(rotations[t][j], rotations[t - 1][j]) < 0.0f) rotations[t][j] = -rotations[t][j];
+}
+
+// Zero-phase Gaussian filter of the rotations (normalised weighted sums of
+// hemisphere-aligned quaternions) and of the root; the kernel is cut at the
+// ends and renormalised, so nothing lags or shrinks towards zero.
+void smooth_motion(RotationMotion& m, float sigma) {
+  const int frames = m.num_frames();
+  if (!(sigma > 0.0f) || frames < 3) return;
+  const int radius = std::max(1, static_cast<int>(std::ceil(3.0f * sigma)));
+  std::vector<float> kernel(radius + 1);
+  for (int k = 0; k <= radius; ++k) kernel[k] = std::exp(-0.5f * k * k / (sigma * sigma));
+  const std::vector<JointRotations> rotations = m.rotations;
+  const std::vector<glm::vec3> roots = m.root_positions;
+  for (int t = 0; t < frames; ++t) {
+    const int lo = std::max(0, t - radius), hi = std::min(frames - 1, t + radius);
+    glm::vec3 root(0.0f);
+    float total = 0.0f;
+    for (int u = lo; u <= hi; ++u) {
+      root += kernel[std::abs(u - t)] * roots[u];
+      total += kernel[std::abs(u - t)];
+    }
+    m.root_positions[t] = root / total;
+    for (int j = 0; j < kNumJoints; ++j) {
+      const glm::quat& centre = rotations[t][j];
+      glm::quat sum(0, 0, 0, 0);
+      for (int u = lo; u <= hi; ++u) {
+        glm::quat q = rotations[u][j];
+        if (glm::dot(q, centre) < 0.0f) q = -q;
+        float w = kernel[std::abs(u - t)];
+        sum = glm::quat(sum.w + w * q.w, sum.x + w * q.x, sum.y + w * q.y, sum.z + w * q.z);
+      }
+      m.rotations[t][j] = glm::normalize(sum);
+    }
   }
 }
 
@@ -120,65 +341,7 @@ Skeleton estimate_skeleton(const JointMotion& motion) {
 }
 
 JointRotations rotations_from_positions(const JointPositions& p, const Skeleton& skeleton) {
-  const auto& o = skeleton.offsets;
-  const auto& parents = smpl_parents();
-  std::array<glm::quat, kNumJoints> global{};
-  for (auto& q : global) q = glm::quat(1, 0, 0, 0);
-
-  // Pelvis: from the hip line and the spine.
-  global[kPelvis] = rotation_between_frames(o[kLeftHip] - o[kRightHip], o[kSpine1], p[kLeftHip] - p[kRightHip],
-                                            p[kSpine1] - p[kPelvis]);
-
-  for (int j = 1; j < kNumJoints; ++j) {
-    const glm::quat parent = global[parents[j]];
-    if (j == kSpine3) {
-      // Chest: from the collar line and the neck.
-      glm::vec3 obs_across = p[kLeftCollar] - p[kRightCollar], obs_up = p[kNeck] - p[kSpine3];
-      if (usable(obs_across) && usable(obs_up)) {
-        global[j] = rotation_between_frames(o[kLeftCollar] - o[kRightCollar], o[kNeck], obs_across, obs_up);
-        continue;
-      }
-    }
-    // The single child whose direction this joint's rotation sets.
-    int child = -1;
-    for (int c = j + 1; c < kNumJoints; ++c)
-      if (parents[c] == j) {
-        child = c;
-        break;
-      }
-    if (child < 0 || j == kSpine3) {
-      global[j] = parent;  // leaf: rotation not observable from positions
-      continue;
-    }
-    glm::vec3 observed = p[child] - p[j];
-    glm::vec3 rest_world = parent * o[child];
-    if (!usable(observed) || !usable(rest_world)) {
-      global[j] = parent;
-      continue;
-    }
-    glm::quat swung = glm::normalize(swing(rest_world, observed) * parent);
-    glm::vec3 hinge = rest_hinge_axis(j);
-    if (usable(hinge)) {
-      // Twist of hip and shoulder from the bend plane of the next joint.
-      // knee -> ankle and elbow -> wrist sit 3 and 2 indices past their parent
-      int grandchild = (j == kLeftHip || j == kRightHip) ? child + 3 : child + 2;
-      glm::vec3 lower = p[grandchild] - p[child];
-      glm::vec3 bend = glm::cross(observed, lower);
-      float sin_bend = usable(lower) ? glm::length(bend) / (glm::length(observed) * glm::length(lower)) : 0.0f;
-      float w = std::clamp((sin_bend - 0.05f) / 0.25f, 0.0f, 1.0f);
-      if (w > 0.0f) {
-        glm::quat hinged = rotation_between_frames(o[child], hinge, observed, bend);
-        if (glm::dot(hinged, swung) < 0.0f) hinged = -hinged;
-        swung = glm::normalize(glm::slerp(swung, hinged, w));
-      }
-    }
-    global[j] = swung;
-  }
-
-  JointRotations local{};
-  local[0] = global[0];
-  for (int j = 1; j < kNumJoints; ++j) local[j] = glm::normalize(glm::inverse(global[parents[j]]) * global[j]);
-  return local;
+  return solve_frame(p, skeleton, nullptr, true);
 }
 
 RotationMotion rotations_from_positions(const JointMotion& motion, const Skeleton& skeleton) {
@@ -189,14 +352,55 @@ RotationMotion rotations_from_positions(const JointMotion& motion, const Skeleto
   out.rotations.reserve(motion.frames.size());
   for (const auto& frame : motion.frames) {
     out.root_positions.push_back(frame[kPelvis]);
-    JointRotations r = rotations_from_positions(frame, skeleton);
-    if (!out.rotations.empty()) {
-      const auto& prev = out.rotations.back();
-      for (int j = 0; j < kNumJoints; ++j)
-        if (glm::dot(r[j], prev[j]) < 0.0f) r[j] = -r[j];
-    }
-    out.rotations.push_back(r);
+    out.rotations.push_back(solve_frame(frame, skeleton, nullptr, true));
   }
+  align_hemispheres(out.rotations);
+  return out;
+}
+
+RotationMotion solve_rotations(const JointMotion& joints, const Skeleton& skeleton, const SolveOptions& options) {
+  const auto& names = smpl_joint_names();
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (!finite(skeleton.offsets[j]))
+      throw InvalidArgument("solve_rotations: skeleton offset of " + names[j] + " is not finite");
+    if (j > 0 && !(skeleton.bone_length(j) > 1e-6f))
+      throw InvalidArgument("solve_rotations: skeleton bone ending at " + names[j] + " has zero length");
+  }
+  if (!std::isfinite(options.smoothing) || options.smoothing < 0.0f)
+    throw InvalidArgument("solve_rotations: smoothing must be a finite number >= 0, got " +
+                          std::to_string(options.smoothing));
+  const int frames = joints.num_frames();
+  if (!options.hints.empty() && static_cast<int>(options.hints.size()) != frames)
+    throw InvalidArgument("solve_rotations: " + std::to_string(options.hints.size()) + " hint frames for " +
+                          std::to_string(frames) + " joint frames");
+  for (int t = 0; t < frames; ++t)
+    for (int j = 0; j < kNumJoints; ++j)
+      if (!finite(joints.frames[t][j]))
+        throw DataError("joint positions", "frame " + std::to_string(t) + ", joint " + names[j] + " is not finite");
+  std::vector<JointRotations> hints = options.hints;
+  for (size_t t = 0; t < hints.size(); ++t)
+    for (int j = 0; j < kNumJoints; ++j) {
+      glm::quat& h = hints[t][j];
+      float n = std::sqrt(h.w * h.w + h.x * h.x + h.y * h.y + h.z * h.z);
+      if (!std::isfinite(n) || n < 1e-6f)
+        throw DataError("hint rotations", "frame " + std::to_string(t) + ", joint " + names[j] +
+                                              " is not a finite rotation");
+      h = glm::quat(h.w / n, h.x / n, h.y / n, h.z / n);
+    }
+
+  RotationMotion out;
+  out.fps = joints.fps;
+  out.skeleton = skeleton;
+  out.root_positions.reserve(frames);
+  out.rotations.reserve(frames);
+  for (int t = 0; t < frames; ++t) {
+    out.root_positions.push_back(joints.frames[t][kPelvis]);
+    out.rotations.push_back(
+        solve_frame(joints.frames[t], skeleton, hints.empty() ? nullptr : &hints[t], options.level_feet));
+  }
+  align_hemispheres(out.rotations);
+  smooth_motion(out, options.smoothing);
+  align_hemispheres(out.rotations);
   return out;
 }
 

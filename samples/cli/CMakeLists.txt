@@ -10,5 +10,6 @@ add_executable(umf
   cmd_generate.cpp
   cmd_model.cpp
   cmd_bench.cpp
+  cmd_export.cpp
 )
 target_link_libraries(umf PRIVATE umf_model umf_core umf_retarget CLI11::CLI11)

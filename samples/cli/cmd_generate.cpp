@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.h"
+#include "export_flags.h"
 #include "progress_bar.h"
 #include "umf/generator.h"
 
@@ -19,6 +20,7 @@ struct GenerateOptions {
   std::string out;
   std::string model;
   std::string pflow_steps;
+  ExportOptions export_options;
   bool quiet = false;
 };
 
@@ -36,8 +38,7 @@ std::pair<int, int> parse_step_pair(const std::string& text) {
 void require_writable_output(const std::string& out) {
   namespace fs = std::filesystem;
   fs::path p(out);
-  if (p.extension() != ".json")
-    throw InvalidArgument("--out must end in .json (other formats come with the exporters), got '" + out + "'");
+  export_format_for(out);  // a known extension, before any work
   fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   if (!fs::is_directory(dir)) throw DataError(out, "output folder does not exist");
   if (::access(dir.c_str(), W_OK) != 0) throw DataError(out, "output folder is not writable");
@@ -45,6 +46,8 @@ void require_writable_output(const std::string& out) {
 
 void run_generate(GenerateOptions& o) {
   require_writable_output(o.out);
+  if (!o.export_options.rig.empty() && !std::filesystem::is_regular_file(o.export_options.rig))
+    throw DataError(o.export_options.rig, "no such rig file");
   if (!o.pflow_steps.empty()) std::tie(o.params.pflow_low_steps, o.params.pflow_high_steps) = parse_step_pair(o.pflow_steps);
   std::string model_path = o.model.empty() ? default_model_path() : o.model;
   auto generator = Generator::load(model_path);
@@ -52,15 +55,16 @@ void run_generate(GenerateOptions& o) {
   o.params.progress = [&](float fraction, const std::string& stage) { bar.update(fraction, stage); };
   Scene scene = generator->generate(o.params);
   bar.finish();
-  write_scene_json(o.out, scene);
+  std::vector<std::string> written = export_scene(scene, o.out, o.export_options);
   if (!scene.unknown_words.empty()) {
     std::cerr << "umf: note: words the model does not know:";
     for (const auto& w : scene.unknown_words) std::cerr << " " << w;
     std::cerr << "\n";
   }
   if (!o.quiet)
-    std::cerr << "wrote " << o.out << ": " << scene.agents.size() << " agents, " << scene.num_frames() << " frames at "
-              << scene.fps << " fps\n";
+    for (const auto& f : written)
+      std::cerr << "wrote " << f << ": " << scene.agents.size() << " agents, " << scene.num_frames() << " frames at "
+                << scene.fps << " fps\n";
 }
 
 }  // namespace
@@ -72,7 +76,7 @@ void add_generate_command(CLI::App& app) {
   cmd->add_option("--agents", o->params.agents, "Number of people")->capture_default_str();
   cmd->add_option("--seconds", o->params.seconds, "Duration in seconds")->capture_default_str();
   cmd->add_option("--seed", o->params.seed, "Random seed (same seed, same bytes)")->capture_default_str();
-  cmd->add_option("--out", o->out, "Output scene file (.json)")->required();
+  cmd->add_option("--out", o->out, "Output file: .json (the scene), .bvh (one per agent), .fbx, .gltf or .glb")->required();
   cmd->add_option("--model", o->model, "Model file (default: $UMF_MODEL or the embedded default)");
   cmd->add_option("--pflow-steps", o->pflow_steps, "P-Flow steps LOW,HIGH (default 45,5)");
   cmd->add_option("--sflow-steps", o->params.sflow_steps, "S-Flow steps per further person")->capture_default_str();
@@ -80,6 +84,7 @@ void add_generate_command(CLI::App& app) {
   cmd->add_flag("--rk4", o->params.use_rk4, "Integrate with RK4 instead of Euler");
   cmd->add_option("--threads", o->params.threads, "CPU threads (0: all cores)")->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "No progress output");
+  add_export_flags(cmd, o->export_options);
   cmd->callback([o]() { run_generate(*o); });
 }
 

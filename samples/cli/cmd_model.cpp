@@ -1,11 +1,12 @@
-// `umf model info|compact`: what a model file holds, and a half-precision copy
-// for shipping (the embedded default is stored that way).
+// `umf model info|compact|vae-check`: what a model file holds, a half-precision copy
+// for shipping (the embedded default is stored that way), and how well its VAE reconstructs real clips.
 #include <iostream>
 
 #include <CLI/CLI.hpp>
 
 #include "commands.h"
 #include "umf/model/model_file.h"
+#include "umf/model/vae_check.h"
 
 namespace umf::cli {
 
@@ -27,6 +28,25 @@ void add_model_commands(CLI::App& app) {
                           {"config", m.metadata.config},
                           {"training", m.metadata.training}};
     out["training"].erase("latents");
+    std::cout << out.dump(2) << "\n";
+  });
+
+  auto vae = std::make_shared<std::pair<std::string, VaeCheckOptions>>();
+  CLI::App* recon = model->add_subcommand("vae-check", "Measure the VAE's reconstruction of real clips in metres");
+  recon->add_option("model", vae->first, "Model file")->required();
+  recon->add_option("--data", vae->second.data, "HumanML3D- or InterHuman-layout folder")->required();
+  recon->add_option("--split", vae->second.split, "Split to read")->capture_default_str();
+  recon->add_option("--max-clips", vae->second.max_clips, "Clips to measure")->capture_default_str();
+  recon->add_option("--threads", vae->second.threads, "CPU threads (0: torch's default)")->capture_default_str();
+  recon->callback([vae]() {
+    VaeCheckReport r = check_vae(vae->first, vae->second);
+    nlohmann::json out = {{"clips", r.clips},
+                          {"joint_error_m", r.joint_error_m},
+                          {"root_relative_error_m", r.root_relative_error_m},
+                          {"root_error_m", r.root_error_m},
+                          {"bone_length_error_m", r.bone_length_error_m},
+                          {"mean_pose_baseline_m", r.mean_pose_error_m},
+                          {"swapped_latent_error_m", r.swapped_latent_error_m}};
     std::cout << out.dump(2) << "\n";
   });
 

@@ -18,9 +18,12 @@ void add_train_command(CLI::App& app);
 // `umf generate ...` (cmd_generate.cpp)
 void add_generate_command(CLI::App& app);
 
+// `umf export --scene S --out F ...` (cmd_export.cpp)
+void add_export_command(CLI::App& app);
+
 // `umf bench` (cmd_bench.cpp)
 void add_bench_command(CLI::App& app);
-// `umf model info|compact` (cmd_model.cpp)
+// `umf model info|compact|vae-check` (cmd_model.cpp)
 void add_model_commands(CLI::App& app);
 
 // `umf data ...`: creates the group and the commands below inside it.

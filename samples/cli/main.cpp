@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   CLI::App app{"umf - Unified Motion Flow: text to motion for N people"};
   app.require_subcommand(1);
   umf::cli::add_generate_command(app);
+  umf::cli::add_export_command(app);
   umf::cli::add_train_command(app);
   umf::cli::add_data_commands(app);
   umf::cli::add_model_commands(app);

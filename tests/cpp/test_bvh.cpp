@@ -16,6 +16,7 @@
 
 #include "umf/error.h"
 #include "umf/retarget/bvh.h"
+#include "umf/retarget/rig.h"
 
 using namespace umf;
 using ::testing::HasSubstr;
@@ -218,6 +219,67 @@ TEST(BvhWrite, MocapThroughSolverAndBack) {
   BvhClip back = read_bvh(path);
   EXPECT_NEAR(back.fps, 100.0f, 1e-2);
   EXPECT_LT(max_position_error(r, back, 1.0f), 1e-3f);
+}
+
+// A rig unlike SMPL: rest rotations that are not identity, a bone name with a
+// space, three bones in a chain plus a branch.
+RigAnimation rotated_rest_rig_motion(int frames) {
+  RigAnimation a;
+  a.name = "agent_1";
+  a.fps = 25.0f;
+  a.rig.bone_names = {"Hips", "Spine", "Left Arm", "Leg"};
+  a.rig.parents = {-1, 0, 1, 0};
+  a.rig.rest_translations = {{0, 1, 0}, {0, 0.3f, 0}, {0.2f, 0.1f, 0}, {0.1f, -0.4f, 0.05f}};
+  a.rig.rest_rotations = {glm::angleAxis(0.3f, glm::vec3(0, 1, 0)), glm::angleAxis(-0.5f, glm::vec3(1, 0, 0)),
+                          glm::angleAxis(1.2f, glm::normalize(glm::vec3(0, 1, 1))), glm::quat(1, 0, 0, 0)};
+  for (int t = 0; t < frames; ++t) {
+    float s = 0.1f * t;
+    a.root_translations.push_back({0.05f * t, 1.0f + 0.1f * std::sin(s), 0.02f * t});
+    std::vector<glm::quat> r = a.rig.rest_rotations;
+    r[0] = glm::angleAxis(s, glm::vec3(0, 1, 0)) * r[0];
+    r[2] = r[2] * glm::angleAxis(std::sin(s), glm::vec3(0, 0, 1));
+    r[3] = glm::angleAxis(0.7f * std::cos(s), glm::normalize(glm::vec3(1, 0.2f, 0)));
+    a.rotations.push_back(r);
+  }
+  return a;
+}
+
+TEST(BvhWrite, AnyRigRoundTripsWithRestRotationsAndZUp) {
+  RigAnimation a = rotated_rest_rig_motion(30);
+  auto expected = animation_world_positions(a);
+  for (BvhUpAxis up : {BvhUpAxis::kY, BvhUpAxis::kZ}) {
+    std::string path = (temp_dir() / "rig.bvh").string();
+    BvhWriteOptions options;
+    options.up = up;
+    write_bvh(path, a, options);
+    BvhClip clip = read_bvh(path);
+    ASSERT_EQ(clip.num_frames(), 30);
+    EXPECT_NEAR(clip.fps, 25.0f, 1e-3);
+    ASSERT_GE(clip.find("Left_Arm"), 0) << "white space in names becomes '_'";
+    float worst = 0.0f;
+    for (int t = 0; t < 30; ++t)
+      for (int b = 0; b < 4; ++b) {
+        glm::vec3 want = expected[t][b];
+        if (up == BvhUpAxis::kZ) want = glm::vec3(want.x, -want.z, want.y);  // +90 degrees about X
+        int j = clip.find(b == 2 ? "Left_Arm" : a.rig.bone_names[b]);
+        worst = std::max(worst, glm::length(clip.positions[t][j] - want));
+      }
+    EXPECT_LT(worst, 1e-3f) << (up == BvhUpAxis::kZ ? "Z up" : "Y up");
+  }
+}
+
+TEST(BvhWrite, BadAnimationIsRefusedAndNothingWritten) {
+  RigAnimation a = rotated_rest_rig_motion(5);
+  a.rotations[3][1].x = std::nanf("");
+  std::string path = (temp_dir() / "nan.bvh").string();
+  try {
+    write_bvh(path, a);
+    FAIL() << "no exception";
+  } catch (const DataError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("frame 3"));
+    EXPECT_THAT(e.what(), HasSubstr(path));
+  }
+  EXPECT_FALSE(fs::exists(path));
 }
 
 TEST(BvhErrors, MalformedFilesNameFileAndProblem) {

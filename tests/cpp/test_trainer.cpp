@@ -11,9 +11,11 @@
 
 #include "model_test_util.h"
 #include "umf/core/choreography.h"
+#include "umf/core/datasets.h"
 #include "umf/core/error.h"
 #include "umf/generator.h"
 #include "umf/model/model_file.h"
+#include "umf/model/motion_vae.h"
 #include "umf/model/trainer.h"
 
 using namespace umf;
@@ -72,6 +74,50 @@ std::vector<std::string> lines_of(const fs::path& p) {
 }
 
 }  // namespace
+
+// Posterior collapse guard: after a short VAE run each clip's own latent must
+// reconstruct it better than another clip's latent does. (With the
+// geometric terms on from the first step the decoder learned one static mean
+// pose and ignored z: both errors came out equal.)
+TEST_F(TrainerTest, VaeLatentCarriesTheClip) {
+  TrainOptions o = options("vae_only");
+  o.stages = {"vae"};
+  o.vae_steps = 300;
+  o.vae_batch = 8;
+  o.vae_lr = 1e-3;
+  o.vae_geometric_warmup = {0.5, 0.8};  // a model this small needs longer to start reading z
+  o.config.vae_hidden = 32;
+  o.config.vae_ff = 64;
+  o.config.fps = 20.0f;  // 4 s windows: the clips' first second is much alike (a guard pose)
+  o.config.max_frames = 80;
+  o.config.latent_dim = 8;
+  o.warmup_steps = 10;
+  train_model(o);
+  LoadedModel m = load_model(o.out);
+  m.model->eval();
+  torch::NoGradGuard no_grad;
+  LoadOptions load;
+  load.split = "train";
+  load.fps = m.metadata.config.fps;
+  auto clips = load_dataset((root / "corpus" / "humanml3d").string(), load);
+  FeatureNorm norm = FeatureNorm::from(m.metadata.stats);
+  const int64_t T = 60;
+  std::vector<torch::Tensor> xs;
+  for (auto& c : clips)
+    if (c.people[0].rows() >= T)
+      xs.push_back(norm.normalize(torch::from_blob(c.people[0].data.data(), {T, 262}).clone()));
+  ASSERT_GE(xs.size(), 8u);
+  auto x = torch::stack(xs);                          // [N, T, 262]
+  auto mu = m.model->vae->encode(x, {}).mu;           // [N, p, r]
+  auto own = m.model->vae->decode(mu, T);
+  auto swapped = m.model->vae->decode(mu.roll(1, 0), T);  // every clip decoded from its neighbour's latent
+  double own_err = (own - x).abs().mean().item<double>();
+  double swapped_err = (swapped - x).abs().mean().item<double>();
+  std::printf("VAE reconstruction error: own latent %.3f, another clip's latent %.3f\n", own_err, swapped_err);
+  // A decoder that ignores z gives a ratio of 1.00 (measured 0.999 before the
+  // geometric warm-up); this tiny model reaches about 0.87 in 300 steps.
+  EXPECT_LT(own_err, 0.93 * swapped_err);
+}
 
 TEST_F(TrainerTest, ResumeContinuesExactly) {
   ASSERT_TRUE(straight_summary.finished);

@@ -68,7 +68,10 @@ VaeEncoding MotionVaeImpl::encode(const torch::Tensor& x, const torch::Tensor& v
   seq = encoder->forward(seq, with_prefix(patch_valid(valid, B, T, patch), B, 2 * tokens, n));
   // dist: [B, 2p, h] -> [B, 2p, r]
   auto dist = adapter_in->forward(seq.slice(1, 0, 2 * tokens));
-  return {dist.slice(1, 0, tokens), dist.slice(1, tokens, 2 * tokens)};
+  // The log-variance starts far below 0: with unit posterior noise at
+  // initialisation the decoder learns to ignore z before the encoder can shrink
+  // it (posterior collapse); a small initial noise keeps z informative.
+  return {dist.slice(1, 0, tokens), dist.slice(1, tokens, 2 * tokens) + kInitialLogVariance};
 }
 
 torch::Tensor MotionVaeImpl::reparameterize(const VaeEncoding& e, c10::optional<at::Generator> gen) {

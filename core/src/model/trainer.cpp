@@ -303,8 +303,10 @@ std::pair<torch::Tensor, torch::Tensor> vae_batch(const Corpus& corpus, int batc
     int64_t T = seq.size(0);
     int64_t lo = std::min<int64_t>(min_frames, T), hi = std::min<int64_t>(max_frames, T);
     int64_t L = std::uniform_int_distribution<int64_t>(lo, hi)(rng);
-    int64_t start = std::uniform_int_distribution<int64_t>(0, T - L)(rng);
-    windows.push_back(seq.narrow(0, start, L));
+    // Windows start at the clip's first frame, where the features are
+    // canonical (root at the origin, facing +Z): that is what the flows'
+    // latents encode, and absolute positions elsewhere would carry arbitrary offsets.
+    windows.push_back(seq.narrow(0, 0, L));
     longest = std::max(longest, L);
   }
   auto x = torch::zeros({batch, longest, windows[0].size(1)});
@@ -362,6 +364,22 @@ torch::Tensor caption_ids(const Corpus& corpus, const Vocabulary& vocab, const s
     ids.push_back(vocab.encode(text, max_len).ids);
   }
   return batch_token_ids(ids);
+}
+
+// The VAE loss weights at `step`: the geometric terms (metres) are off for the
+// first `warmup.first` of the steps and reach their configured weights at
+// `warmup.second`. From the first step they pull the decoder towards one static,
+// well-formed mean pose before it has learned to read z, and the latent
+// collapses (measured: the reconstruction stalls and z stops varying across clips).
+UmfConfig geometric_warmup(const UmfConfig& config, int step, int total, std::pair<double, double> warmup) {
+  const double progress = static_cast<double>(step) / std::max(1, total);
+  const double span = std::max(1e-9, warmup.second - warmup.first);
+  const double ramp = std::clamp((progress - warmup.first) / span, 0.0, 1.0);
+  UmfConfig c = config;
+  c.lambda_velocity *= ramp;
+  c.lambda_foot *= ramp;
+  c.lambda_bone *= ramp;
+  return c;
 }
 
 at::Generator torch_generator(uint64_t seed) { return at::make_generator<at::CPUGeneratorImpl>(seed); }
@@ -488,7 +506,7 @@ TrainSummary train_model(const TrainOptions& o) {
       if (stage == "vae") {
         auto [x, valid] = vae_batch(corpus, o.vae_batch, o.min_frames, config.max_frames, rng);
         auto out = model->vae->forward(x, valid, gen);
-        auto l = vae_loss(out, x, valid, norm, config);
+        auto l = vae_loss(out, x, valid, norm, geometric_warmup(config, step, total, o.vae_geometric_warmup));
         loss = l.total;
         values = {l.total.item<double>(),        l.reconstruction.item<double>(), l.kl.item<double>(),
                   l.velocity.item<double>(),     l.foot_contact.item<double>(),   l.bone_length.item<double>()};

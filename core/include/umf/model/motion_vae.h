@@ -35,6 +35,9 @@ struct VaeOutput {
   torch::Tensor mu, logvar, z;  // [B, p, r]
 };
 
+// Added to the encoder's raw log-variance output (posterior std e^-3 at initialisation).
+constexpr double kInitialLogVariance = -6.0;
+
 struct MotionVaeImpl : torch::nn::Module {
   explicit MotionVaeImpl(const UmfConfig& config);
 

@@ -44,6 +44,9 @@ struct TrainOptions {
   double weight_decay = 0.01;
   int warmup_steps = 200;
   int min_frames = 40;       // shortest VAE training window
+  // Fractions of the VAE steps: geometric loss terms off before the first,
+  // ramped linearly to full weight by the second.
+  std::pair<double, double> vae_geometric_warmup = {0.15, 0.35};
   int checkpoint_every = 200;
   bool resume = false;
   uint64_t seed = 1;

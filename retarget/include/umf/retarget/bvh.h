@@ -23,6 +23,8 @@
 
 namespace umf {
 
+struct RigAnimation;
+
 // One node of a BVH hierarchy: a JOINT/ROOT, or an End Site (named
 // "EndSite_<parent>", no channels).
 struct BvhJoint {
@@ -84,8 +86,11 @@ JointMotion map_to_smpl22(const BvhClip& clip, const BvhMapOptions& options = {}
 
 enum class BvhUnits { kMetres, kCentimetres };
 
+enum class BvhUpAxis { kY, kZ };
+
 struct BvhWriteOptions {
   BvhUnits units = BvhUnits::kMetres;
+  BvhUpAxis up = BvhUpAxis::kY;  // kZ: the motion turned +90 degrees about X
 };
 
 // Writes an SMPL-22 motion as BVH, atomically. Joint names are SMPL's
@@ -97,5 +102,10 @@ struct BvhWriteOptions {
 // "Zrotation Yrotation Xrotation": R = Rz * Ry * Rx, angles in degrees.
 // Frame Time = 1 / fps. Leaves get an End Site.
 void write_bvh(const std::string& path, const RotationMotion& motion, const BvhWriteOptions& options = {});
+// Any rig: OFFSETs are the rest translations and the channels the local
+// rotations (BVH has no rest rotation; its transform form is the rig's, so
+// world poses are identical). Names have white space replaced by '_'.
+// Throws DataError (validate_animation) for bad input.
+void write_bvh(const std::string& path, const RigAnimation& motion, const BvhWriteOptions& options = {});
 
 }  // namespace umf

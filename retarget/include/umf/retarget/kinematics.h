@@ -48,12 +48,49 @@ glm::quat rotation_from_6d(const float* six);
 // whose directions are the reference body's; feet on the ground at rest.
 Skeleton estimate_skeleton(const JointMotion& motion);
 
-// Local rotations that reproduce the joints on the skeleton: the pelvis from
-// hips and spine, each bone's swing from its rest direction, the hip and
-// shoulder twist from the knee and elbow bend, quaternion hemispheres kept
+// Local rotations that reproduce the joints on the skeleton: the pelvis and
+// chest fitted to their child joints, each bone aimed at its child, the hip
+// and shoulder twist from the knee and elbow bend, the spine twist spread
+// evenly from pelvis to chest, feet without roll, quaternion hemispheres kept
 // continuous over time. Leaf rotations (head, feet, wrists) stay identity.
+// The same as solve_rotations without hints and without smoothing, except
+// that nothing is validated.
 RotationMotion rotations_from_positions(const JointMotion& motion, const Skeleton& skeleton);
 JointRotations rotations_from_positions(const JointPositions& joints, const Skeleton& skeleton);
+
+struct SolveOptions {
+  // Empty, or one set of local rotations per frame (e.g. the model's predicted
+  // 6D rotations). They fix what positions leave open: the twist of bones whose
+  // child positions do not determine it and the leaf joints (head, wrists,
+  // feet). Positions win wherever they determine a rotation; the pelvis entry
+  // is ignored.
+  std::vector<JointRotations> hints;
+  // Standard deviation in frames of the zero-phase Gaussian filter applied to
+  // the rotations and the root after the hemispheres are aligned; 0 disables
+  // it. Light by default: removes frame-to-frame jitter without lag.
+  float smoothing = 0.5f;
+  // Without hints, turn each ankle about its foot bone so that the foot's
+  // left-right axis stays level (feet do not roll).
+  bool level_feet = true;
+};
+
+// The full-motion solver: per-frame rotations as rotations_from_positions
+// (with hints where given), continuous hemispheres, then the light smoothing.
+// The result is a RotationMotion on `skeleton`, so its FK keeps the rest bone
+// lengths exactly; that FK is the solved motion. Throws DataError for
+// non-finite joints or hints and InvalidArgument for hints of the wrong
+// length, a negative smoothing or a degenerate skeleton.
+RotationMotion solve_rotations(const JointMotion& joints, const Skeleton& skeleton, const SolveOptions& options = {});
+
+// Shortest rotation turning direction `from` onto direction `to`.
+glm::quat shortest_rotation(const glm::vec3& from, const glm::vec3& to);
+// Rotation taking rest_a onto obs_a and the part of rest_b perpendicular to
+// rest_a onto the part of obs_b perpendicular to obs_a.
+glm::quat rotation_between_frames(const glm::vec3& rest_a, const glm::vec3& rest_b, const glm::vec3& obs_a,
+                                  const glm::vec3& obs_b);
+// Normal of the knee (limb_root = a hip) or elbow (a shoulder) bend plane,
+// cross(upper bone, lower bone), in the limb root's rest frame.
+glm::vec3 limb_bend_normal(const Skeleton& skeleton, int limb_root);
 
 // Rotation about +Y turning the body's facing (from kFacingJoints) onto +Z.
 glm::quat facing_to_z(const JointPositions& joints);

@@ -1,0 +1,32 @@
+// How well a model file's motion VAE reconstructs real clips, in metres: the
+// number the model card quotes and the first thing to look at when generated
+// motion ignores the prompt (a VAE whose decoder ignores z makes every flow
+// useless). Torch-free header.
+#pragma once
+
+#include <string>
+
+namespace umf {
+
+struct VaeCheckOptions {
+  std::string data;           // a HumanML3D- or InterHuman-layout folder
+  std::string split = "test";
+  int max_clips = 200;
+  int threads = 0;            // 0 keeps torch's setting
+};
+
+struct VaeCheckReport {
+  int clips = 0;
+  double joint_error_m = 0.0;         // mean joint position error of encode -> decode
+  double root_relative_error_m = 0.0; // the same with each frame's pelvis subtracted
+  double root_error_m = 0.0;          // pelvis trajectory error
+  double mean_pose_error_m = 0.0;     // baseline: the data set's mean frame for every frame
+  double swapped_latent_error_m = 0.0;// each clip decoded from another clip's latent
+  double bone_length_error_m = 0.0;   // mean |decoded - true| bone length
+};
+
+// Throws DataError for a bad model file or data folder, InvalidArgument when
+// the split holds no clips.
+VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& options);
+
+}  // namespace umf

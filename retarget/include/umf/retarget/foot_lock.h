@@ -1,0 +1,59 @@
+// Foot locking: during foot contacts the ankle and foot joints stay planted,
+// by analytic two-bone leg IK on a solved RotationMotion, faded in before and
+// out after each contact so nothing pops. Only rotations change, so bone
+// lengths stay exactly the skeleton's.
+//
+// Contacts are rows {l_ankle, l_foot, r_ankle, r_foot}, as in AgentMotion and
+// the 262-d features. Row t in contact means the joint stays put from frame t
+// to frame t + 1 (the InterHuman rule), so a contact run of rows s..e holds
+// the joint still over frames s..e+1.
+//
+// Basic usage:
+//   umf::RotationMotion m = umf::solve_rotations(agent.joints, skeleton);
+//   umf::lock_feet(m, agent.contacts);   // empty contacts: detected from m
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "umf/retarget/kinematics.h"
+
+namespace umf {
+
+// The InterHuman contact rule (the same as core's FootContactRule): a foot
+// joint is in contact when its squared per-frame displacement is below
+// velocity_squared (m^2) and its height above the floor below the joint's limit.
+struct ContactThresholds {
+  float velocity_squared = 0.001f;
+  float ankle_height = 0.12f;
+  float foot_height = 0.05f;
+};
+
+// One row per frame (T rows; the last frame repeats the row before it, having
+// no velocity of its own), 1 for contact.
+std::vector<std::array<float, 4>> detect_foot_contacts(const JointMotion& motion, const ContactThresholds& rule = {},
+                                                       float floor_height = 0.0f);
+
+struct FootLockOptions {
+  float contact_threshold = 0.5f;  // a contact value at or above it is a contact
+  int blend_frames = 4;            // frames over which a lock fades in before and out after a contact
+  int merge_gap_frames = 2;        // contact runs this close together are one plant
+  float floor_height = 0.0f;       // planted joints are kept on or above it (Y up)
+  // Fraction of the leg's length over which the ankle eases into full
+  // extension instead of snapping the knee straight; 0 for a hard limit.
+  float soft_reach = 0.02f;
+  ContactThresholds detection;     // for contacts detected from the motion
+};
+
+// Plants each foot joint at the mean position of its contact run (raised to
+// the floor if below it). The knee keeps its bend plane; the ankle keeps its
+// orientation except for the turn that puts the foot joint on its target.
+// `contacts` has T or T - 1 rows (features give T - 1), or none: then they are
+// detected from the motion with options.detection. Targets out of the leg's
+// reach are approached as far as the leg goes. Throws InvalidArgument for
+// contacts of another length, non-finite contact values, mismatched motion
+// arrays or bad options.
+void lock_feet(RotationMotion& motion, const std::vector<std::array<float, 4>>& contacts,
+               const FootLockOptions& options = {});
+
+}  // namespace umf

@@ -25,6 +25,8 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 add_subdirectory(retarget)
 add_subdirectory(core)
 add_subdirectory(samples)
+add_subdirectory(bindings)
+add_subdirectory(blender_addon)
 
 if(UMF_BUILD_TESTS)
   enable_testing()

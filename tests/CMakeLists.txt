@@ -87,3 +87,42 @@ umf_test(test_solve)
 add_test(NAME pytest_cli_export
   COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_cli_export.py)
 set_tests_properties(pytest_cli_export PROPERTIES ENVIRONMENT "UMF_BIN=$<TARGET_FILE:umf>" TIMEOUT 900)
+# --- Python module and Blender add-on ---
+# A tiny model trained once (about a minute), then the `umf` module's pytest
+# and the add-on in real headless Blender against it.
+set(UMF_ADDON_TEST_DIR ${CMAKE_CURRENT_BINARY_DIR}/addon_tests)
+set(UMF_TINY_MODEL ${UMF_ADDON_TEST_DIR}/tiny.umf)
+add_test(NAME addon_tiny_model
+  COMMAND sh -c "rm -rf '${UMF_ADDON_TEST_DIR}' && mkdir -p '${UMF_ADDON_TEST_DIR}' && \
+$<TARGET_FILE:umf> data synth --out '${UMF_ADDON_TEST_DIR}/corpus' --seed 3 --singles 80 --pairs 40 --groups 4 && \
+$<TARGET_FILE:umf> train --data '${UMF_ADDON_TEST_DIR}/corpus' --work '${UMF_ADDON_TEST_DIR}/train' --out '${UMF_TINY_MODEL}' \
+--config '${CMAKE_CURRENT_SOURCE_DIR}/fixtures/tiny_model_config.json' --vae-steps 30 --pflow-steps 30 --sflow-steps 30 \
+--vae-batch 8 --flow-batch 8 --threads 1 --quiet")
+set_tests_properties(addon_tiny_model PROPERTIES FIXTURES_SETUP umf_tiny_model TIMEOUT 1800)
+add_test(NAME pytest_bindings
+  COMMAND /usr/bin/python3 -B -m pytest -q -p no:cacheprovider -rA ${CMAKE_CURRENT_SOURCE_DIR}/python/test_bindings.py)
+set_tests_properties(pytest_bindings PROPERTIES FIXTURES_REQUIRED umf_tiny_model TIMEOUT 900
+  ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;UMF_TEST_MODEL=${UMF_TINY_MODEL};UMF_BIN=$<TARGET_FILE:umf>;PYTHONDONTWRITEBYTECODE=1")
+if(UMF_BLENDER)
+  set(UMF_BLENDER_RUN ${UMF_BLENDER} -b --factory-startup --python-exit-code 1)
+  # The add-on's modules straight from the source tree, the module from the build.
+  set(UMF_ADDON_ENV "UMF_MODEL=${UMF_TINY_MODEL};UMF_PYTHON_PATH=${CMAKE_BINARY_DIR}/python;UMF_BIN=$<TARGET_FILE:umf>")
+  # Installed from the zip into a private user-scripts folder, as a user would.
+  add_test(NAME blender_addon_zip_install
+    COMMAND ${UMF_BLENDER_RUN} -P ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon_install.py --
+            ${CMAKE_BINARY_DIR}/umf_blender.zip ${UMF_TINY_MODEL})
+  set_tests_properties(blender_addon_zip_install PROPERTIES FIXTURES_REQUIRED umf_tiny_model TIMEOUT 900
+    ENVIRONMENT "BLENDER_USER_SCRIPTS=${UMF_ADDON_TEST_DIR}/user_scripts;BLENDER_USER_CONFIG=${UMF_ADDON_TEST_DIR}/user_config")
+  foreach(name generate export retarget)
+    add_test(NAME blender_addon_${name}
+      COMMAND ${UMF_BLENDER_RUN} -P ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon_${name}.py --
+              ${PROJECT_SOURCE_DIR}/blender_addon ${UMF_ADDON_TEST_DIR}/${name})
+    set_tests_properties(blender_addon_${name} PROPERTIES FIXTURES_REQUIRED umf_tiny_model TIMEOUT 900
+      ENVIRONMENT "${UMF_ADDON_ENV}")
+  endforeach()
+  add_test(NAME blender_batch_script
+    COMMAND /usr/bin/python3 -B ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_batch_script.py ${UMF_BLENDER}
+            ${PROJECT_SOURCE_DIR}/samples/blender_batch.py ${UMF_TINY_MODEL} ${UMF_ADDON_TEST_DIR}/batch)
+  set_tests_properties(blender_batch_script PROPERTIES FIXTURES_REQUIRED umf_tiny_model TIMEOUT 1200
+    ENVIRONMENT "UMF_PYTHON_PATH=${CMAKE_BINARY_DIR}/python")
+endif()

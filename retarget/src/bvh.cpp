@@ -2,6 +2,7 @@
 #include "umf/retarget/rig.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -300,6 +301,15 @@ void append(std::string& s, const char* format, double a, double b, double c) {
   char buf[128];
   std::snprintf(buf, sizeof(buf), format, a, b, c);
   s += buf;
+}
+
+// " %.6f" for the MOTION values: to_chars is several times faster than
+// snprintf, which dominated writing (10 agents x 300 frames: 250 -> ~60 ms).
+void append_value(std::string& s, double v) {
+  char buf[48];
+  buf[0] = ' ';
+  auto r = std::to_chars(buf + 1, buf + sizeof(buf), v, std::chars_format::fixed, 6);
+  s.append(buf, r.ptr);
 }
 
 // R = Rz(z) * Ry(y) * Rx(x), angles in degrees.
@@ -601,7 +611,9 @@ void write_bvh(const std::string& path, const RigAnimation& motion, const BvhWri
     append(s, "%.6f %.6f %.6f", root.x * scale, root.y * scale, root.z * scale);
     for (int b : order) {
       glm::vec3 e = euler_zyx_degrees(b == 0 ? to_up * motion.rotations[t][0] : motion.rotations[t][b]);
-      append(s, " %.6f %.6f %.6f", e.z, e.y, e.x);
+      append_value(s, e.z);
+      append_value(s, e.y);
+      append_value(s, e.x);
     }
     s += "\n";
   }

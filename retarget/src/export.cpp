@@ -25,7 +25,7 @@ std::string lower_extension(const std::string& path) {
 }
 
 BoneMap resolve_bone_map(const Rig& rig, const ExportOptions& o) {
-  if (o.bone_map.empty() || o.bone_map == "auto") return detect_bone_map(rig, nullptr, o.rig);
+  if (o.bone_map.empty() || o.bone_map == "auto") return detect_bone_map(rig, nullptr, o.rig.empty() ? "rig" : o.rig);
   if (lower_extension(o.bone_map) == ".json") return bone_map_from_json(o.bone_map);
   return match_bone_map_preset(rig, o.bone_map);
 }
@@ -52,8 +52,9 @@ std::vector<RigAnimation> scene_animations(const Scene& scene, const ExportOptio
   validate_scene(scene, "scene");
   Rig rig;
   BoneMap map;
-  if (!o.rig.empty()) {
-    rig = read_rig(o.rig);
+  const bool retargeting = o.rig_data || !o.rig.empty();
+  if (retargeting) {
+    rig = o.rig_data ? *o.rig_data : read_rig(o.rig);
     map = resolve_bone_map(rig, o);
   }
   std::vector<RigAnimation> out;
@@ -63,7 +64,7 @@ std::vector<RigAnimation> scene_animations(const Scene& scene, const ExportOptio
     solve.smoothing = o.smoothing;
     RotationMotion motion = solve_rotations(agent.joints, estimate_skeleton(agent.joints), solve);
     if (o.lock_feet) lock_feet(motion, agent.contacts);
-    if (o.rig.empty()) {
+    if (!retargeting) {
       RigAnimation a = smpl_rig_animation(motion, agent.name);
       if (o.in_place)
         for (auto& root : a.root_translations) root.x = root.z = 0.0f;

@@ -11,5 +11,6 @@ add_executable(umf
   cmd_model.cpp
   cmd_bench.cpp
   cmd_export.cpp
+  cmd_bench_export.cpp
 )
 target_link_libraries(umf PRIVATE umf_model umf_core umf_retarget CLI11::CLI11)

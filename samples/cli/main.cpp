@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   umf::cli::add_data_commands(app);
   umf::cli::add_model_commands(app);
   umf::cli::add_bench_command(app);
+  umf::cli::add_bench_export_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

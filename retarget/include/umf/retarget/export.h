@@ -9,6 +9,7 @@
 //   auto files = umf::export_scene(scene, "out/scene.fbx", options);
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,7 @@ ExportFormat export_format_for(const std::string& path);
 
 struct ExportOptions {
   std::string rig;             // empty: the SMPL-22 skeleton; else a rig file (read_rig) to retarget onto
+  std::shared_ptr<const Rig> rig_data;  // a rig already in memory (e.g. from Blender); wins over `rig`
   std::string bone_map = "auto";  // with a rig: "auto", a preset name, or a .json map file
   bool in_place = false;       // no horizontal root motion
   bool lock_feet = true;       // plant feet during contacts (predicted, else detected)

@@ -1,0 +1,66 @@
+"""Writing the last generation through the core's writers: BVH (one file per
+agent), FBX and glTF, optionally retargeted onto the target rig."""
+import os
+
+import bpy
+
+from . import engine, jobs, preferences, retarget_ops
+
+EXTENSIONS = {"FBX": ".fbx", "GLTF": ".glb", "BVH": ".bvh"}
+
+
+def export_last(context, path, rig_object=None, bone_map="auto"):
+    """Returns the files written."""
+    directory = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(directory):
+        raise engine.EngineError(f"Folder does not exist: {directory}")
+    eng = jobs.get_engine(preferences.get(context))
+    scene = engine.scene_from_json_text(eng, retarget_ops.last_scene_json(context))
+    rig = retarget_ops.armature_rig_json(rig_object) if rig_object is not None else None
+    if rig is not None and eng.module is None:
+        import json  # noqa: PLC0415
+        import tempfile  # noqa: PLC0415
+        handle, rig_path = tempfile.mkstemp(suffix=".json", prefix="umf-rig-")
+        with os.fdopen(handle, "w") as f:
+            json.dump(rig, f)
+        rig = rig_path
+    return eng.export(scene, path, rig=rig, bone_map=bone_map)
+
+
+class UMF_OT_export(bpy.types.Operator):
+    bl_idname = "umf.export"
+    bl_label = "Export"
+    bl_description = "Write the last generated scene as BVH, FBX or glTF"
+
+    filepath: bpy.props.StringProperty(subtype="FILE_PATH")
+    format: bpy.props.EnumProperty(items=[("FBX", "FBX", ""), ("GLTF", "glTF", ""), ("BVH", "BVH", "")],
+                                   default="FBX")
+    use_target_rig: bpy.props.BoolProperty(name="On Target Rig", default=False,
+                                           description="Retarget onto the panel's target rig")
+
+    def invoke(self, context, event):
+        self.format = context.scene.umf.export_format
+        if not self.filepath:
+            self.filepath = "umf_scene" + EXTENSIONS[self.format]
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+    def execute(self, context):
+        path = bpy.path.abspath(self.filepath)
+        if not path:
+            self.report({"ERROR"}, "No output file given")
+            return {"CANCELLED"}
+        root, ext = os.path.splitext(path)
+        if ext.lower() not in (".fbx", ".glb", ".gltf", ".bvh"):
+            path = root + EXTENSIONS[self.format]
+        s = context.scene.umf
+        try:
+            written = export_last(context, path, s.target_rig if self.use_target_rig else None, s.bone_map)
+        except engine.EngineError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self.report({"INFO"}, "Wrote " + ", ".join(written))
+        return {"FINISHED"}
+
+
+classes = (UMF_OT_export,)

@@ -1,0 +1,92 @@
+"""The add-on's Export operator (the core's BVH, FBX and glTF writers) and
+Blender's own importers reading the files back.
+
+    blender -b --factory-startup --python-exit-code 1 -P test_addon_export.py -- BLENDER_ADDON_DIR OUT_DIR
+    (env: UMF_MODEL, UMF_PYTHON_PATH)
+
+Checks: a 2-agent generation exports to .fbx, .glb and .bvh (one per agent);
+each file imported into an empty scene (FBX, glTF, BVH importers) has one
+armature per agent whose bone heads at every 4th frame are within 1 cm of the
+rig_animations FK (the motion the add-on keyed); exporting before anything
+was generated or into a missing folder is a report.
+"""
+import os
+import sys
+
+import bpy
+
+sys.dont_write_bytecode = True  # keep the source tree free of __pycache__
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import addon_test_util as util  # noqa: E402
+
+
+def imported_armatures():
+    return [o for o in bpy.context.scene.objects if o.type == "ARMATURE"]
+
+
+def check_import(label, importer, path, expected, fps, name_of):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.fps = round(fps)
+    scene.render.fps_base = round(fps) / fps
+    result = importer(path)
+    assert result == {"FINISHED"}, f"{label}: importer returned {result}"
+    worst = 0.0
+    arms = imported_armatures()
+    for arm in arms:
+        agent = name_of(arm)
+        names, heads = expected[agent]
+        first = int(round(arm.animation_data.action.frame_range[0]))
+        span = arm.animation_data.action.frame_range
+        assert int(round(span[1] - span[0])) + 1 == heads.shape[0], f"{label}: {arm.name} spans {tuple(span)}"
+        err, where = util.max_head_error(arm, names, heads, frame_start=first, frames=range(0, heads.shape[0], 4))
+        print(f"  {label} {arm.name}: max {err * 1000:.3f} mm ({where})")
+        worst = max(worst, err)
+    return arms, worst
+
+
+def main():
+    addon_root, out_dir = util.script_args()[:2]
+    util.ensure_dir(out_dir)
+    util.load_addon_from_source(addon_root)
+    from umf_blender import engine, rig_math  # noqa: PLC0415
+    umf = engine.import_module()
+    scene = bpy.context.scene
+
+    print("report:", util.expect_report(bpy.ops.umf.export, "generate", filepath=os.path.join(out_dir, "x.fbx")))
+    util.set_generation(scene, prompt="two people shake hands", agents=2, seconds=2.5, seed=4, quality="FAST")
+    assert bpy.ops.umf.generate() == {"FINISHED"}
+    print("report:", util.expect_report(bpy.ops.umf.export, "does not exist",
+                                        filepath=os.path.join(out_dir, "missing", "x.fbx")))
+    files = {}
+    for fmt, name in (("FBX", "scene.fbx"), ("GLTF", "scene.glb"), ("BVH", "scene.bvh")):
+        path = os.path.join(out_dir, name)
+        assert bpy.ops.umf.export(filepath=path, format=fmt) == {"FINISHED"}
+        files[fmt] = path
+    bvh_files = [os.path.join(out_dir, f"scene_agent_{i}.bvh") for i in (1, 2)]
+    assert all(os.path.isfile(p) for p in [files["FBX"], files["GLTF"], *bvh_files])
+
+    core_scene = umf.Scene.from_json(bpy.data.collections[scene.umf.last_collection]["umf_scene_json"])
+    fps = core_scene.fps
+    expected = {a["name"]: (a["bone_names"], rig_math.to_z_up(rig_math.animation_world_positions(a)))
+                for a in umf.rig_animations(core_scene)}
+
+    worst = 0.0
+    arms, err = check_import("FBX", lambda p: bpy.ops.import_scene.fbx(filepath=p), files["FBX"], expected, fps,
+                             lambda arm: arm.name)
+    assert len(arms) == 2
+    worst = max(worst, err)
+    arms, err = check_import("glTF", lambda p: bpy.ops.import_scene.gltf(filepath=p), files["GLTF"], expected, fps,
+                             lambda arm: arm.name)
+    assert len(arms) == 2
+    worst = max(worst, err)
+    for i, path in enumerate(bvh_files, start=1):
+        arms, err = check_import("BVH", util.import_bvh, path, expected, fps, lambda arm, i=i: f"agent_{i}")
+        assert len(arms) == 1
+        worst = max(worst, err)
+    print(f"RESULT exported files re-imported: max bone head error {worst * 1000:.3f} mm")
+    assert worst < 0.01
+    print("add-on export: all checks passed")
+
+
+main()

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The recipe of the embedded default model: generate the synthetic corpus
-# (seed 1), then train every stage of the small preset on 2 CPU threads.
+# (seed 1), then train every stage of the small preset on 2 CPU threads
+# (UMF_TRAIN_THREADS=1 is steadier when other work shares the machine).
 # Re-running continues an interrupted run exactly (checkpoint + --resume).
 #
 #   bash samples/train_default.sh [WORK_DIR]

@@ -174,16 +174,20 @@ def test_generate_releases_the_gil(generator):
     thread = threading.Thread(target=spin)
     thread.start()
     time.sleep(0.05)
-    before = count[0]
-    start = time.perf_counter()
-    generator.generate("a person walks", agents=2, seconds=3.0, pflow_steps=(300, 20), sflow_steps=50, threads=1)
-    elapsed = time.perf_counter() - start
-    during = count[0] - before
+    # Count only inside the calls, and call until they add up to half a second,
+    # however fast this machine is.
+    elapsed, during = 0.0, 0
+    while elapsed < 0.5:
+        before = count[0]
+        start = time.perf_counter()
+        generator.generate("a person walks", agents=2, seconds=3.0, pflow_steps=(300, 20), sflow_steps=50, threads=1)
+        elapsed += time.perf_counter() - start
+        during += count[0] - before
     stop.set()
     thread.join()
-    # With the GIL held the counter would stand still for the whole call.
-    print(f"generate took {elapsed:.2f} s; the other thread counted {during}")
-    assert elapsed > 0.2 and during > 10000
+    # With the GIL held the counter would stand still inside every call.
+    print(f"generate took {elapsed:.2f} s in all; the other thread counted {during}")
+    assert during > 10000
 
 
 def test_scene_json_round_trip(scene, tmp_path):

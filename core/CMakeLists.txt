@@ -44,3 +44,14 @@ target_include_directories(umf_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(umf_model PUBLIC umf_core ${TORCH_LIBRARIES})
 # Where `umf generate` finds the embedded default model when no --model is given.
 target_compile_definitions(umf_model PRIVATE UMF_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/samples/models/umf-default.umf")
+
+# The evaluation: the contrastive evaluator, the metrics and the protocol.
+add_library(umf_eval
+  src/eval/evaluator.cpp
+  src/eval/evaluator_train.cpp
+  src/eval/metrics.cpp
+  src/eval/evaluation.cpp
+)
+target_include_directories(umf_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(umf_eval PUBLIC umf_model umf_core)
+target_compile_definitions(umf_eval PRIVATE UMF_DEFAULT_EVALUATOR="${PROJECT_SOURCE_DIR}/samples/models/umf-evaluator.umfe")

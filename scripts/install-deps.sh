@@ -6,7 +6,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
   libtorch-dev libopenblas0-openmp
-  pybind11-dev python3-dev python3-numpy python3-pytest
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
   libglm-dev libassimp-dev assimp-testmodels
   libgtest-dev libgmock-dev
   nlohmann-json3-dev libcli11-dev

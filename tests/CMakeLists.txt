@@ -29,6 +29,8 @@ umf_model_test(test_model_modules)
 umf_model_test(test_model_file)
 umf_model_test(test_trainer)
 umf_model_test(test_model_bench)
+umf_model_test(test_eval)
+target_link_libraries(test_eval PRIVATE umf_eval)
 
 # The real CLI end to end, driven by pytest with the system Python (the one
 # Blender uses).

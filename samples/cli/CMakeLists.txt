@@ -12,5 +12,7 @@ add_executable(umf
   cmd_bench.cpp
   cmd_export.cpp
   cmd_bench_export.cpp
+  cmd_eval.cpp
+  cmd_evaluator.cpp
 )
-target_link_libraries(umf PRIVATE umf_model umf_core umf_retarget CLI11::CLI11)
+target_link_libraries(umf PRIVATE umf_eval umf_model umf_core umf_retarget CLI11::CLI11)

@@ -135,6 +135,27 @@ void run_bench(const BenchOptions& o) {
     previous_n = n;
   }
   if (t2 > 0.0) std::printf("\nN = 2 takes %.3f s (target 0.6 s)\n", t2);
+
+  // Many scenes in one pass (what `umf eval` and batch jobs do).
+  std::printf("\nScenes per pass, N = 2, budget 45/5/10\n  %-8s %10s %14s %12s\n", "scenes", "time (s)",
+              "per scene (s)", "vs one pass");
+  const double single = t2 > 0.0 ? t2 : time_of(45, 5, 10, 2);
+  for (int scenes : {8, 32}) {
+    std::vector<GenerateParams> batch(static_cast<size_t>(scenes), default_generate_params());
+    for (auto& p : batch) {
+      p.prompt = o.prompt;
+      p.agents = 2;
+      p.seconds = o.seconds;
+    }
+    std::vector<double> t;
+    for (int r = 0; r < std::max(1, o.repeats / 2); ++r) {
+      auto t0 = Clock::now();
+      generator->generate_batch(batch);
+      t.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+    }
+    const double m = median(t);
+    std::printf("  %-8d %10.3f %14.3f %11.2fx\n", scenes, m, m / scenes, single / (m / scenes));
+  }
 }
 
 }  // namespace

@@ -107,6 +107,9 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--max-clips", t.max_clips, "Use at most this many clips per data set (-1: all)")->capture_default_str();
   cmd->add_option("--seed", t.seed, "Seed of every batch and noise draw")->capture_default_str();
   cmd->add_option("--threads", t.threads, "CPU threads")->capture_default_str();
+  cmd->add_option("--init-from", t.init_from,
+                  "A finished model whose weights, normalisation and vocabulary seed the run; stages not in "
+                  "--stages are taken from it");
   cmd->add_flag("--resume", t.resume, "Continue the checkpoint in --work exactly where it stopped");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o]() { run_train(*o); });

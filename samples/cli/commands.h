@@ -28,6 +28,11 @@ void add_bench_export_command(CLI::App& app);
 // `umf model info|compact|vae-check` (cmd_model.cpp)
 void add_model_commands(CLI::App& app);
 
+// `umf eval ...` (cmd_eval.cpp)
+void add_eval_command(CLI::App& app);
+// `umf evaluator train|check` (cmd_evaluator.cpp)
+void add_evaluator_commands(CLI::App& app);
+
 // `umf data ...`: creates the group and the commands below inside it.
 void add_data_commands(CLI::App& app);
 // `umf data synth --out DIR --seed S ...` (cmd_data_synth.cpp)

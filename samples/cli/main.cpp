@@ -15,6 +15,8 @@ int main(int argc, char** argv) {
   umf::cli::add_train_command(app);
   umf::cli::add_data_commands(app);
   umf::cli::add_model_commands(app);
+  umf::cli::add_eval_command(app);
+  umf::cli::add_evaluator_commands(app);
   umf::cli::add_bench_command(app);
   umf::cli::add_bench_export_command(app);
   try {

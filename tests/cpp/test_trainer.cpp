@@ -209,6 +209,90 @@ TEST_F(TrainerTest, GeneratorRunsAlgorithmOneForAnyNumberOfAgents) {
   EXPECT_EQ(g->unknown_words("a person zorbles"), std::vector<std::string>{"zorbles"});
 }
 
+TEST_F(TrainerTest, GeneratorBatchKeepsEachSceneAndABatchOfOneIsGenerate) {
+  auto g = Generator::load(model_path("straight"));
+  GenerateParams p = default_generate_params();
+  p.prompt = "a person walks forward";
+  p.agents = 2;
+  p.seconds = 1.0f;
+  p.seed = 9;
+  p.pflow_low_steps = 3;
+  p.pflow_high_steps = 2;
+  p.sflow_steps = 2;
+  Scene alone = g->generate(p);
+  Scene batched = g->generate_batch({p}).front();
+  for (int a = 0; a < 2; ++a)
+    for (int t = 0; t < alone.num_frames(); ++t)
+      ASSERT_EQ(batched.agents[a].joints.frames[t], alone.agents[a].joints.frames[t]);
+
+  std::vector<GenerateParams> batch(3, p);
+  batch[1].prompt = "two people shake hands";
+  batch[1].seconds = 1.1f;
+  batch[2].seconds = 1.3f;
+  auto scenes = g->generate_batch(batch);
+  ASSERT_EQ(scenes.size(), 3u);
+  EXPECT_EQ(scenes[0].num_frames(), 30);
+  EXPECT_EQ(scenes[1].num_frames(), 33);
+  EXPECT_EQ(scenes[2].num_frames(), 39);
+  EXPECT_EQ(scenes[1].prompt, "two people shake hands");
+  for (const auto& s : scenes) {
+    EXPECT_EQ(s.agents.size(), 2u);
+    EXPECT_NO_THROW(validate_scene(s, "batched"));
+  }
+  // Scenes of one batch get different noise.
+  std::vector<GenerateParams> twins(2, p);
+  auto two = g->generate_batch(twins);
+  EXPECT_NE(two[0].agents[0].joints.frames[10], two[1].agents[0].joints.frames[10]);
+  EXPECT_TRUE(g->generate_batch({}).empty());
+  batch[2].agents = 3;
+  EXPECT_THROW(g->generate_batch(batch), InvalidArgument);
+  batch[2].agents = 2;
+  batch[2].seconds = 50.0f;
+  EXPECT_THROW(g->generate_batch(batch), InvalidArgument);
+}
+
+// --init-from: the stages not listed come from the given model unchanged,
+// the listed ones train; sizes that do not fit are a clear error.
+TEST_F(TrainerTest, InitFromTakesTheUnlistedStagesFromAModel) {
+  TrainOptions o = options("init_from");
+  o.init_from = model_path("straight");
+  o.stages = {"sflow"};
+  o.config.sflow_use_adapter = false;
+  TrainSummary s = train_model(o);
+  ASSERT_TRUE(s.finished);
+  LoadedModel base = load_model(model_path("straight"));
+  LoadedModel m = load_model(o.out);
+  EXPECT_TRUE(m.metadata.trained);
+  EXPECT_FALSE(m.metadata.config.sflow_use_adapter);
+  EXPECT_EQ(m.metadata.vocabulary.size(), base.metadata.vocabulary.size());
+  EXPECT_EQ(m.metadata.stats.mean, base.metadata.stats.mean);
+  auto same = [](torch::nn::Module& a, torch::nn::Module& b) {
+    auto pb = b.named_parameters();
+    for (auto& p : a.named_parameters())
+      if (!torch::equal(p.value(), pb[p.key()])) return false;
+    return true;
+  };
+  EXPECT_TRUE(same(*m.model->vae, *base.model->vae));
+  EXPECT_TRUE(same(*m.model->text, *base.model->text));
+  EXPECT_TRUE(same(*m.model->pflow, *base.model->pflow));
+  EXPECT_FALSE(same(*m.model->sflow->denoiser, *base.model->sflow->denoiser));
+  EXPECT_EQ(m.metadata.training["init_from"], model_path("straight"));
+
+  TrainOptions bad = options("init_bad");
+  bad.init_from = model_path("straight");
+  bad.stages = {"pflow", "sflow"};
+  bad.config.vae_hidden = 24;  // the VAE is not trained here, so its sizes must fit
+  try {
+    train_model(bad);
+    ADD_FAILURE() << "no error";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("VAE does not fit"), std::string::npos) << e.what();
+  }
+  bad = options("init_missing");
+  bad.init_from = (root / "absent.umf").string();
+  EXPECT_THROW(train_model(bad), DataError);
+}
+
 TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {
   auto g = Generator::load(model_path("straight"));
   GenerateParams p = default_generate_params();

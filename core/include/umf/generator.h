@@ -71,6 +71,13 @@ class Generator {
   // InvalidArgument for an empty prompt, agents outside [1, max_agents] or
   // seconds outside the model's range.
   virtual Scene generate(const GenerateParams& params) = 0;
+  // Several scenes in one pass of the networks (much faster per scene than
+  // one by one on the CPU). Prompts and seconds may differ; the agent count,
+  // budgets and guidance must be the same for all. The noise of the whole
+  // batch is drawn from the first scene's seed, so a scene's motion depends
+  // on its batch; the first scene's progress and cancel callbacks apply.
+  // A batch of one is exactly generate().
+  virtual std::vector<Scene> generate_batch(const std::vector<GenerateParams>& batch) = 0;
   virtual ModelInfo info() const = 0;
   // Words of the prompt the model does not know (after alias look-up).
   virtual std::vector<std::string> unknown_words(const std::string& prompt) const = 0;

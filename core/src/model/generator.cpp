@@ -54,18 +54,32 @@ class ModelGenerator : public Generator {
     return m_.metadata.vocabulary.encode(normalized_prompt(prompt), m_.metadata.config.text_max_len).unknown_words;
   }
 
-  Scene generate(const GenerateParams& p) override {
+  Scene generate(const GenerateParams& p) override { return std::move(generate_batch({p}).front()); }
+
+  std::vector<Scene> generate_batch(const std::vector<GenerateParams>& batch) override {
+    if (batch.empty()) return {};
     const ModelInfo mi = info();
-    validate(p, mi);
+    const GenerateParams& p = batch.front();  // budgets, agents, seed, callbacks
+    for (const auto& q : batch) {
+      validate(q, mi);
+      if (q.agents != p.agents || q.pflow_low_steps != p.pflow_low_steps || q.pflow_high_steps != p.pflow_high_steps ||
+          q.sflow_steps != p.sflow_steps || q.guidance != p.guidance || q.use_rk4 != p.use_rk4)
+        throw InvalidArgument("a generation batch needs one agent count, step budget and guidance for all its scenes");
+    }
     const auto& c = m_.metadata.config;
     if (p.threads > 0) torch::set_num_threads(p.threads);
     torch::InferenceMode inference;
     auto gen = at::make_generator<at::CPUGeneratorImpl>(p.seed);
+    const int64_t B = static_cast<int64_t>(batch.size());
 
-    const int frames = static_cast<int>(std::lround(p.seconds * c.fps));
-    const std::string text = normalized_prompt(p.prompt);
-    auto encoded = m_.metadata.vocabulary.encode(text, c.text_max_len);
-    auto ids = batch_token_ids({encoded.ids});
+    std::vector<std::vector<int64_t>> token_ids;
+    std::vector<std::vector<std::string>> unknown;
+    for (const auto& q : batch) {
+      auto encoded = m_.metadata.vocabulary.encode(normalized_prompt(q.prompt), c.text_max_len);
+      token_ids.push_back(encoded.ids);
+      unknown.push_back(encoded.unknown_words);
+    }
+    auto ids = batch_token_ids(token_ids);
 
     // Progress counts field evaluations: P-Flow, then N - 1 S-Flow passes, then the decode.
     const int rk = p.use_rk4 ? 4 : 1;
@@ -82,9 +96,9 @@ class ModelGenerator : public Generator {
 
     auto cond = m_.model->text->forward(ids);
     const bool guided = p.guidance != 1.0f;
-    TextCondition cond_pair = guided ? cat_conditions(cond, m_.model->text->empty(1)) : cond;
+    TextCondition cond_pair = guided ? cat_conditions(cond, m_.model->text->empty(B)) : cond;
     // A single person was learnt from single-person data, a group's first person from multi-person data.
-    auto dataset = torch::full({1}, p.agents == 1 ? 0 : 1, torch::kLong);
+    auto dataset = torch::full({B}, p.agents == 1 ? 0 : 1, torch::kLong);
 
     FlowSampleOptions po;
     po.guidance = p.guidance;
@@ -99,32 +113,59 @@ class ModelGenerator : public Generator {
       // Low-resolution steps are shared out over the coarser stages.
       for (int k = 0; k < K - 1; ++k) po.steps[k] = p.pflow_low_steps / (K - 1) + (k < p.pflow_low_steps % (K - 1));
     }
-    std::vector<torch::Tensor> generated = {m_.model->pflow->sample(cond_pair, dataset, po)};  // [1, p, r]
+    std::vector<torch::Tensor> generated = {m_.model->pflow->sample(cond_pair, dataset, po)};  // [B, p, r]
 
     stage = "S-Flow";
     FlowSampleOptions so = po;
     so.steps = {p.sflow_steps};
     for (int i = 1; i < p.agents; ++i) {
-      auto prev = torch::stack(generated, 1);  // [1, i, p, r]
+      auto prev = torch::stack(generated, 1);  // [B, i, p, r]
       generated.push_back(m_.model->sflow->sample(prev, cond_pair, dataset, so));
     }
 
     stage = "decode";
     tick();
-    auto z = latents_.denormalize(torch::cat(generated, 0));  // [N, p, r]
-    auto decoded = m_.model->vae->decode(z, frames);           // [N, T, 262] normalised
-    auto features = FeatureNorm::from(m_.metadata.stats).denormalize(decoded).contiguous();
+    auto z = latents_.denormalize(torch::stack(generated, 1));  // [B, N, p, r]
+    const FeatureNorm norm = FeatureNorm::from(m_.metadata.stats);
+    std::vector<Scene> scenes(batch.size());
+    // Scenes of one length decode together.
+    std::vector<bool> decoded_scene(batch.size(), false);
+    for (size_t first = 0; first < batch.size(); ++first) {
+      if (decoded_scene[first]) continue;
+      const int frames = frames_of(batch[first]);
+      std::vector<int64_t> same;
+      for (size_t b = first; b < batch.size(); ++b)
+        if (!decoded_scene[b] && frames_of(batch[b]) == frames) same.push_back(static_cast<int64_t>(b));
+      auto zs = z.index_select(0, torch::tensor(same)).reshape({-1, z.size(2), z.size(3)});  // [S N, p, r]
+      auto features = norm.denormalize(m_.model->vae->decode(zs, frames)).contiguous();   // [S N, T, 262]
+      for (size_t s = 0; s < same.size(); ++s) {
+        const auto b = static_cast<size_t>(same[s]);
+        scenes[b] = make_scene(batch[b], features.narrow(0, static_cast<int64_t>(s) * p.agents, p.agents), unknown[b]);
+        decoded_scene[b] = true;
+      }
+    }
+    if (p.progress) p.progress(1.0f, "done");
+    return scenes;
+  }
 
+ private:
+  int frames_of(const GenerateParams& q) const {
+    return static_cast<int>(std::lround(q.seconds * m_.metadata.config.fps));
+  }
+
+  // features: [N, T, 262] denormalised, one row per agent.
+  Scene make_scene(const GenerateParams& q, const torch::Tensor& features, std::vector<std::string> unknown) const {
+    const auto& c = m_.metadata.config;
     Scene scene;
     scene.fps = c.fps;
-    scene.prompt = p.prompt;
-    scene.seed = p.seed;
+    scene.prompt = q.prompt;
+    scene.seed = q.seed;
     scene.model = path_;
-    scene.unknown_words = encoded.unknown_words;
-    for (int a = 0; a < p.agents; ++a) {
+    scene.unknown_words = std::move(unknown);
+    for (int64_t a = 0; a < features.size(0); ++a) {
       FloatArray f;
-      f.shape = {frames, c.feature_dim};
-      auto t = features[a];
+      f.shape = {features.size(1), c.feature_dim};
+      auto t = features[a].contiguous();
       f.data.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
       AgentMotion agent;
       agent.name = "agent_" + std::to_string(a + 1);
@@ -137,11 +178,9 @@ class ModelGenerator : public Generator {
       }
       scene.agents.push_back(std::move(agent));
     }
-    if (p.progress) p.progress(1.0f, "done");
     return scene;
   }
 
- private:
   // Words the vocabulary lacks are replaced by a known base form when one
   // exists ("waving" -> "wave"); the rest stay and are reported as unknown.
   std::string normalized_prompt(const std::string& prompt) const {

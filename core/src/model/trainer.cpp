@@ -292,6 +292,39 @@ void load_checkpoint_weights(const std::string& path, UmfModel& model, torch::op
   }
 }
 
+// Copies the weights of `from` into `to`, name by name; throws InvalidArgument
+// naming the first tensor whose shape differs or that `from` lacks.
+void copy_module_weights(torch::nn::Module& to, const torch::nn::Module& from, const std::string& what) {
+  torch::NoGradGuard no_grad;
+  auto source = from.named_parameters();
+  auto source_buffers = from.named_buffers();
+  auto copy = [&](const std::string& name, torch::Tensor& dst, const torch::Tensor* src) {
+    if (!src || !src->sizes().equals(dst.sizes()))
+      throw InvalidArgument("the initial model's " + what + " does not fit this configuration (" + name +
+                            "): train that stage too, or keep its sizes");
+    dst.copy_(*src);
+  };
+  for (auto& p : to.named_parameters()) copy(p.key(), p.value(), source.find(p.key()));
+  for (auto& b : to.named_buffers()) copy(b.key(), b.value(), source_buffers.find(b.key()));
+}
+
+// Takes every stage not being trained from a finished model (--init-from).
+void initialise_from_model(const TrainOptions& o, const LoadedModel& init, RunState& state, UmfModel& model) {
+  auto listed = [&](const std::string& s) { return std::find(o.stages.begin(), o.stages.end(), s) != o.stages.end(); };
+  for (const auto& stage : kStageOrder) {
+    if (listed(stage)) continue;
+    if (stage == "vae") copy_module_weights(*model->vae, *init.model->vae, "VAE");
+    if (stage == "pflow") {
+      copy_module_weights(*model->text, *init.model->text, "text encoder");
+      copy_module_weights(*model->pflow, *init.model->pflow, "P-Flow");
+    }
+    if (stage == "sflow") copy_module_weights(*model->sflow, *init.model->sflow, "S-Flow");
+    state.completed.push_back(stage);
+    if (init.metadata.training.contains(stage)) state.metadata.training[stage] = init.metadata.training[stage];
+  }
+  state.metadata.training["init_from"] = o.init_from;
+}
+
 // A batch of VAE windows: x [B, L, 262], valid [B, L].
 std::pair<torch::Tensor, torch::Tensor> vae_batch(const Corpus& corpus, int batch, int min_frames, int max_frames,
                                                   std::mt19937_64& rng) {
@@ -406,11 +439,16 @@ TrainSummary train_model(const TrainOptions& o) {
   bool resuming = o.resume;
   if (resuming) state = read_checkpoint_state(checkpoint);
 
-  Corpus corpus = load_corpus(o, resuming ? &state.metadata.stats : nullptr);
+  // A run seeded by another model keeps that model's normalisation and
+  // vocabulary: its VAE and text encoder were trained with them.
+  std::unique_ptr<LoadedModel> init;
+  if (!resuming && !o.init_from.empty()) init = std::make_unique<LoadedModel>(load_model(o.init_from));
+  const NormalizationStats* known_stats = resuming ? &state.metadata.stats : init ? &init->metadata.stats : nullptr;
+  Corpus corpus = load_corpus(o, known_stats);
   if (!resuming) {
     state.metadata.config = o.config;
     state.metadata.stats = corpus.stats;
-    state.metadata.vocabulary = build_vocabulary(corpus, o);
+    state.metadata.vocabulary = init ? init->metadata.vocabulary : build_vocabulary(corpus, o);
     state.metadata.training = {{"data", o.data},
                                {"clips", corpus.captions.size()},
                                {"sequences", corpus.sequences.size()},
@@ -421,6 +459,7 @@ TrainSummary train_model(const TrainOptions& o) {
   UmfModel model(config);
   model->train();
   if (resuming) load_checkpoint_weights(checkpoint, model, nullptr);
+  else if (init) initialise_from_model(o, *init, state, model);
   FeatureNorm norm = FeatureNorm::from(state.metadata.stats);
 
   TrainSummary summary;

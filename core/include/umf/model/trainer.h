@@ -49,6 +49,11 @@ struct TrainOptions {
   std::pair<double, double> vae_geometric_warmup = {0.15, 0.35};
   int checkpoint_every = 200;
   bool resume = false;
+  // A finished model file whose weights, normalisation and vocabulary seed
+  // this run: every stage not listed in `stages` is taken from it as trained
+  // (the ablations of the paper's Table 5 share one VAE this way). The
+  // configuration may change only in parts that the listed stages rebuild.
+  std::string init_from;
   uint64_t seed = 1;
   int threads = 2;
   int max_clips = -1;        // per data set, for quick runs

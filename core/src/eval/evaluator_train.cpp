@@ -1,0 +1,232 @@
+// Training of the evaluator: symmetric InfoNCE between motion and caption
+// embeddings, single-person and two-person batches in turn, AdamW with warm-up
+// and cosine decay, atomic checkpoints and resume, a loss log.
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "evaluator_net.h"
+#include "umf/atomic_file.h"
+#include "umf/core/datasets.h"
+#include "umf/core/error.h"
+#include "umf/core/features.h"
+#include "umf/eval/evaluator.h"
+
+namespace umf {
+namespace fs = std::filesystem;
+namespace {
+
+struct EvalClip {
+  torch::Tensor tokens;               // [people, L, F]
+  std::vector<std::string> captions;
+};
+
+// A corpus folder gives its humanml3d/ and interhuman/; any other folder is a data set.
+std::vector<std::string> data_set_folders(const std::vector<std::string>& folders) {
+  std::vector<std::string> out;
+  for (const auto& f : folders) {
+    if (!fs::is_directory(f)) throw DataError(f, "no such data folder");
+    bool corpus = false;
+    for (const char* name : {"humanml3d", "interhuman"})
+      if (fs::is_directory(fs::path(f) / name)) {
+        out.push_back((fs::path(f) / name).string());
+        corpus = true;
+      }
+    if (!corpus) out.push_back(f);
+  }
+  return out;
+}
+
+void load_clips(const EvaluatorTrainOptions& o, std::vector<EvalClip>& singles, std::vector<EvalClip>& pairs) {
+  for (const auto& folder : data_set_folders(o.data)) {
+    LoadOptions load;
+    load.split = "train";
+    load.fps = o.config.fps;
+    load.max_clips = o.max_clips;
+    load.min_seconds = static_cast<float>(o.config.frame_patch * 2) / o.config.fps;
+    load.max_seconds = static_cast<float>(o.config.max_frames) / o.config.fps;
+    if (o.progress) load.progress = [&](int done, int) { o.progress(done, -1, 0.0, 0.0); };
+    for (const auto& clip : load_dataset(folder, load)) {
+      if (clip.people.empty() || static_cast<int>(clip.people.size()) > o.config.max_people || clip.captions.empty())
+        continue;
+      PeopleMotion people;
+      for (const auto& f : clip.people) people.push_back(positions_from_features(f, clip.fps));
+      EvalClip c;
+      c.tokens = evaluator_motion_tokens(people, o.config);
+      for (const auto& cap : clip.captions) c.captions.push_back(cap.text);
+      (people.size() == 1 ? singles : pairs).push_back(std::move(c));
+    }
+  }
+}
+
+double learning_rate(double base, int step, int total, int warmup) {
+  if (step < warmup) return base * (step + 1) / warmup;
+  double progress = static_cast<double>(step - warmup) / std::max(1, total - warmup);
+  return base * 0.5 * (1.0 + std::cos(M_PI * progress));
+}
+
+uint64_t step_seed(uint64_t seed, int step) {
+  uint64_t z = seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(step) + 0x2545F4914F6CDD1Dull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+void save_checkpoint(const std::string& path, EvaluatorNet& net, torch::optim::Optimizer& optimizer,
+                     const nlohmann::json& state) {
+  torch::serialize::OutputArchive archive, weights, opt;
+  net->save(weights);
+  optimizer.save(opt);
+  archive.write("model", weights);
+  archive.write("optimizer", opt);
+  archive.write("state", c10::IValue(state.dump()));
+  std::ostringstream bytes;
+  archive.save_to(bytes);
+  write_file_atomic(path, bytes.str());
+}
+
+}  // namespace
+
+EvaluatorTrainSummary train_evaluator(const EvaluatorTrainOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  if (o.data.empty()) throw InvalidArgument("no training data given");
+  if (o.work_dir.empty()) throw InvalidArgument("no work folder given for checkpoints");
+  if (o.out.empty()) throw InvalidArgument("no output evaluator path given");
+  if (o.steps < 1 || o.batch < 2) throw InvalidArgument("the evaluator needs at least one step and a batch of 2");
+  fs::create_directories(o.work_dir);
+  const std::string checkpoint = (fs::path(o.work_dir) / "checkpoint.pt").string();
+  if (fs::exists(checkpoint) && !o.resume)
+    throw InvalidArgument(checkpoint + " exists: pass --resume to continue it, or choose another work folder");
+  if (o.resume && !fs::exists(checkpoint)) throw InvalidArgument(checkpoint + " does not exist: nothing to resume");
+  if (o.threads > 0) torch::set_num_threads(o.threads);
+
+  std::vector<EvalClip> singles, pairs;
+  load_clips(o, singles, pairs);
+  if (singles.size() < static_cast<size_t>(o.batch) && pairs.size() < static_cast<size_t>(o.batch))
+    throw InvalidArgument("too few training clips for a batch of " + std::to_string(o.batch));
+  std::vector<std::string> texts;
+  for (const auto* set : {&singles, &pairs})
+    for (const auto& c : *set) texts.insert(texts.end(), c.captions.begin(), c.captions.end());
+
+  int start_step = 0;
+  double earlier_seconds = 0.0;
+  Vocabulary vocabulary = Vocabulary::build(texts, 2);
+  torch::serialize::InputArchive resumed;
+  if (o.resume) {
+    c10::IValue state;
+    try {
+      resumed.load_from(checkpoint);
+    } catch (const c10::Error&) {
+      throw DataError(checkpoint, "checkpoint is not readable (truncated or foreign file)");
+    }
+    if (!resumed.try_read("state", state) || !state.isString()) throw DataError(checkpoint, "checkpoint has no state");
+    auto j = nlohmann::json::parse(state.toStringRef());
+    start_step = j.at("step").get<int>();
+    earlier_seconds = j.at("seconds").get<double>();
+    vocabulary = Vocabulary::from_json(j.at("vocabulary"));
+  }
+  EvaluatorConfig config = o.config;
+  config.vocab_size = static_cast<int>(vocabulary.size());
+  torch::manual_seed(o.seed);
+  EvaluatorNet net(config);
+  net->train();
+  torch::optim::AdamW optimizer(net->parameters(), torch::optim::AdamWOptions(o.lr).weight_decay(o.weight_decay));
+  if (o.resume) {
+    torch::serialize::InputArchive weights, opt;
+    if (!resumed.try_read("model", weights) || !resumed.try_read("optimizer", opt))
+      throw DataError(checkpoint, "checkpoint has no weights");
+    net->load(weights);
+    optimizer.load(opt);
+  }
+  auto elapsed = [&]() {
+    return earlier_seconds + std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+
+  const std::string log_path = (fs::path(o.work_dir) / "loss_evaluator.csv").string();
+  std::ofstream log(log_path, start_step > 0 ? std::ios::app : std::ios::trunc);
+  if (!log) throw DataError(log_path, "cannot write the loss log");
+  if (start_step == 0) log << "step,loss,accuracy,batch_people,lr,elapsed_s\n";
+
+  EvaluatorTrainSummary summary;
+  summary.single_clips = static_cast<int>(singles.size());
+  summary.pair_clips = static_cast<int>(pairs.size());
+  const int warmup = std::min(200, o.steps / 10 + 1);
+  double last_loss = 0.0;
+  for (int step = start_step; step < o.steps; ++step) {
+    auto state = [&](int s) {
+      return nlohmann::json{{"step", s}, {"seconds", elapsed()}, {"vocabulary", vocabulary.to_json()}};
+    };
+    if (o.stop && o.stop->load()) {
+      save_checkpoint(checkpoint, net, optimizer, state(step));
+      summary.steps = step;
+      summary.seconds = elapsed();
+      return summary;
+    }
+    std::mt19937_64 rng(step_seed(o.seed, step));
+    torch::manual_seed(step_seed(o.seed + 1, step));
+    // Steps alternate between the sets; a set too small for a batch is skipped.
+    const bool use_pairs = singles.size() < static_cast<size_t>(o.batch) ||
+                           (step % 2 == 1 && pairs.size() >= static_cast<size_t>(o.batch));
+    const auto& set = use_pairs ? pairs : singles;
+    std::vector<size_t> order(set.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    for (int b = 0; b < o.batch; ++b)  // partial Fisher-Yates: a batch of distinct clips
+      std::swap(order[static_cast<size_t>(b)],
+                order[std::uniform_int_distribution<size_t>(static_cast<size_t>(b), order.size() - 1)(rng)]);
+    std::vector<torch::Tensor> motions;
+    std::vector<std::string> captions;
+    for (int b = 0; b < o.batch; ++b) {
+      const auto& clip = set[order[static_cast<size_t>(b)]];
+      motions.push_back(clip.tokens);
+      captions.push_back(clip.captions[std::uniform_int_distribution<size_t>(0, clip.captions.size() - 1)(rng)]);
+    }
+    const double lr = learning_rate(o.lr, step, o.steps, warmup);
+    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
+
+    auto m = net->embed_motion(motions);
+    auto t = net->embed_text(evaluator_text_ids(vocabulary, captions, config.text_max_len));
+    auto logits = m.matmul(t.t()) / o.temperature;
+    // Another clip with the very same caption is no negative.
+    auto same = torch::zeros({o.batch, o.batch}, torch::kBool);
+    for (int i = 0; i < o.batch; ++i)
+      for (int j = 0; j < o.batch; ++j)
+        if (i != j && captions[static_cast<size_t>(i)] == captions[static_cast<size_t>(j)]) same[i][j] = true;
+    logits = logits.masked_fill(same, -1e9);
+    auto target = torch::arange(o.batch, torch::kLong);
+    auto loss = 0.5 * (torch::nn::functional::cross_entropy(logits, target) +
+                       torch::nn::functional::cross_entropy(logits.t(), target));
+    optimizer.zero_grad();
+    loss.backward();
+    torch::nn::utils::clip_grad_norm_(net->parameters(), 1.0);
+    optimizer.step();
+    last_loss = loss.item<double>();
+    if (!std::isfinite(last_loss))
+      throw Error("evaluator training diverged at step " + std::to_string(step) + " (loss is not finite)");
+    const double accuracy = logits.argmax(1).eq(target).to(torch::kFloat).mean().item<double>();
+    log << step << ',' << last_loss << ',' << accuracy << ',' << (use_pairs ? 2 : 1) << ',' << lr << ','
+        << elapsed() << '\n';
+    if (o.progress) o.progress(step + 1, o.steps, last_loss, elapsed());
+    if ((step + 1) % o.checkpoint_every == 0 && step + 1 < o.steps) {
+      log.flush();
+      save_checkpoint(checkpoint, net, optimizer, state(step + 1));
+    }
+  }
+  log.flush();
+  net->eval();
+  nlohmann::json training = {{"steps", o.steps},         {"batch", o.batch},
+                             {"lr", o.lr},               {"temperature", o.temperature},
+                             {"final_loss", last_loss},  {"seconds", elapsed()},
+                             {"single_clips", singles.size()}, {"pair_clips", pairs.size()},
+                             {"data", o.data},           {"seed", o.seed}};
+  save_evaluator(o.out, net, vocabulary, training);
+  summary.finished = true;
+  summary.steps = o.steps;
+  summary.final_loss = last_loss;
+  summary.seconds = elapsed();
+  return summary;
+}
+
+}  // namespace umf

@@ -53,6 +53,9 @@ if(UMF_BLENDER AND EXISTS /usr/share/assimp/models/BVH/01_01.bvh)
   set_tests_properties(blender_corpus_bvh_import PROPERTIES FIXTURES_REQUIRED corpus_bvh TIMEOUT 300)
 endif()
 umf_test(test_choreography)
+add_test(NAME pytest_cli_eval
+  COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_cli_eval.py)
+set_tests_properties(pytest_cli_eval PROPERTIES ENVIRONMENT "UMF_BIN=$<TARGET_FILE:umf>" TIMEOUT 900)
 add_test(NAME pytest_cli_generate
   COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_cli_generate.py)
 set_tests_properties(pytest_cli_generate PROPERTIES ENVIRONMENT "UMF_BIN=$<TARGET_FILE:umf>" TIMEOUT 900)

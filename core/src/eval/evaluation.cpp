@@ -267,6 +267,7 @@ const std::vector<std::string> kGroupColumns = {
     "generated: spacing (m)",
     "real: overlap with earlier (cm)",
     "generated: overlap with earlier (cm)",
+    "real: foot sliding (cm/frame)",
     "generated: foot sliding (cm/frame)",
     "generated: bone drift (cm)"};
 
@@ -348,6 +349,7 @@ MetricTable evaluate_groups(const EvalOptions& o, const std::vector<RealClip>& g
         const auto& re = real_figures[s][k];
         real_mean.spacing_m += re.spacing_m;
         real_mean.overlap_cm += re.overlap_cm;
+        real_mean.foot_slide_cm += re.foot_slide_cm;
         gen_mean.spacing_m += g.spacing_m;
         gen_mean.overlap_cm += g.overlap_cm;
         gen_mean.foot_slide_cm += g.foot_slide_cm;
@@ -356,7 +358,7 @@ MetricTable evaluate_groups(const EvalOptions& o, const std::vector<RealClip>& g
       const double c = std::max(1, scenes_with[k]);
       std::vector<double> row = {static_cast<double>(scenes_with[k]), real_nn, gen_nn, real_mean.spacing_m / c,
                                  gen_mean.spacing_m / c, real_mean.overlap_cm / c, gen_mean.overlap_cm / c,
-                                 gen_mean.foot_slide_cm / c, gen_mean.bone_drift_cm / c};
+                                 real_mean.foot_slide_cm / c, gen_mean.foot_slide_cm / c, gen_mean.bone_drift_cm / c};
       for (size_t col = 0; col < row.size(); ++col) values[k][col].push_back(row[col]);
     }
   }

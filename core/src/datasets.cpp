@@ -445,4 +445,19 @@ void write_split(const std::string& path, const std::vector<std::string>& ids) {
   write_file_atomic(path, text);
 }
 
+std::vector<std::string> corpus_data_sets(const std::vector<std::string>& folders) {
+  std::vector<std::string> out;
+  for (const auto& f : folders) {
+    if (!fs::is_directory(f)) throw DataError(f, "no such data folder");
+    bool corpus = false;
+    for (const char* name : {"humanml3d", "interhuman"})
+      if (fs::is_directory(fs::path(f) / name)) {
+        out.push_back((fs::path(f) / name).string());
+        corpus = true;
+      }
+    if (!corpus) out.push_back(f);
+  }
+  return out;
+}
+
 }  // namespace umf

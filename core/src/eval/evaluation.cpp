@@ -522,18 +522,7 @@ EvalReport check_evaluator(const MotionEvaluator& evaluator, const std::vector<s
   EvalReport report;
   report.facts = {{"split", split}, {"replications", std::to_string(replications)}};
   const EvaluatorConfig c = evaluator.config();
-  std::vector<std::string> folders;
-  for (const auto& d : data) {
-    if (!fs::is_directory(d)) throw DataError(d, "no such data folder");
-    bool corpus = false;
-    for (const char* name : {"humanml3d", "interhuman"})
-      if (fs::is_directory(fs::path(d) / name)) {
-        folders.push_back((fs::path(d) / name).string());
-        corpus = true;
-      }
-    if (!corpus) folders.push_back(d);
-  }
-  for (const auto& folder : folders) {
+  for (const auto& folder : corpus_data_sets(data)) {
     auto clips = load_real(folder, split, c.fps, static_cast<float>(c.max_frames) / c.fps, max_clips, seed);
     const bool pairs = !clips.empty() && clips[0].people.size() > 1;
     const int batch = pairs ? batch_pairs : batch_singles;

@@ -24,24 +24,8 @@ struct EvalClip {
   std::vector<std::string> captions;
 };
 
-// A corpus folder gives its humanml3d/ and interhuman/; any other folder is a data set.
-std::vector<std::string> data_set_folders(const std::vector<std::string>& folders) {
-  std::vector<std::string> out;
-  for (const auto& f : folders) {
-    if (!fs::is_directory(f)) throw DataError(f, "no such data folder");
-    bool corpus = false;
-    for (const char* name : {"humanml3d", "interhuman"})
-      if (fs::is_directory(fs::path(f) / name)) {
-        out.push_back((fs::path(f) / name).string());
-        corpus = true;
-      }
-    if (!corpus) out.push_back(f);
-  }
-  return out;
-}
-
 void load_clips(const EvaluatorTrainOptions& o, std::vector<EvalClip>& singles, std::vector<EvalClip>& pairs) {
-  for (const auto& folder : data_set_folders(o.data)) {
+  for (const auto& folder : corpus_data_sets(o.data)) {
     LoadOptions load;
     load.split = "train";
     load.fps = o.config.fps;

@@ -61,6 +61,10 @@ std::vector<MotionClip> load_humanml3d(const std::string& root, const LoadOption
 std::vector<MotionClip> load_interhuman(const std::string& root, const LoadOptions& options = {});
 // The frame rate a data set is stored at: 20 fps (HumanML3D) or 30 fps (InterHuman).
 float native_fps(const std::string& root);
+// The data-set folders of the given folders: a corpus folder gives its
+// humanml3d/ and interhuman/ (in that order), any other folder stands for
+// itself. Throws DataError naming a folder that does not exist.
+std::vector<std::string> corpus_data_sets(const std::vector<std::string>& folders);
 // Detects the format from the folder layout (new_joints/ vs motions_processed/).
 std::vector<MotionClip> load_dataset(const std::string& root, const LoadOptions& options = {});
 

@@ -11,13 +11,16 @@
 #   noise_free_path      both: a direct action -> reaction flow
 # Rows that only change S-Flow start from full's P-Flow and text encoder.
 #
-# Usage: samples/train_ablations.sh [WORK]   (default out/ablations); resumable:
-# run it again after an interruption and it continues where it stopped.
+# Usage: samples/train_ablations.sh [ROW ...]   (default: all rows, in the order
+# above). Rows land in $UMF_ABLATION_WORK (default out/ablations). Resumable:
+# run it again after an interruption and it continues where it stopped. Two
+# runs may share the work on two cores when they name different rows (full
+# first: the S-Flow rows start from it).
 # UMF_TRAIN_THREADS (default 1) sets the CPU threads; UMF_ABLATION_PFLOW_STEPS
 # and UMF_ABLATION_SFLOW_STEPS the budget (defaults 400 and 150 steps).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-work=${1:-out/ablations}
+work=${UMF_ABLATION_WORK:-out/ablations}
 umf=build/bin/umf
 corpus=${UMF_CORPUS:-out/default-model/corpus}
 base=${UMF_BASE_MODEL:-samples/models/umf-default.umf}
@@ -41,9 +44,15 @@ train_row() {  # name stages init_model
     --checkpoint-every 50 "${resume[@]}"
 }
 
-train_row full pflow,sflow "$base"
-train_row pflow_k1 pflow,sflow "$base"
-for row in no_recon_loss noise_free_path no_context_adapter shared_transformer; do
-  train_row "$row" sflow "$work/full.umf"
+rows=("$@")
+[ ${#rows[@]} -eq 0 ] && rows=(full pflow_k1 no_recon_loss noise_free_path no_context_adapter shared_transformer)
+for row in "${rows[@]}"; do
+  case $row in
+    full | pflow_k1) train_row "$row" pflow,sflow "$base" ;;
+    no_recon_loss | noise_free_path | no_context_adapter | shared_transformer)
+      [ -f "$work/full.umf" ] || train_row full pflow,sflow "$base"
+      train_row "$row" sflow "$work/full.umf" ;;
+    *) echo "unknown ablation row '$row'" >&2; exit 2 ;;
+  esac
 done
 echo "all ablation rows are in $work"

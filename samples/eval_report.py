@@ -47,6 +47,7 @@ def cell(value):
 def markdown(reports, only):
     by_name = {}
     for report in reports:
+        label = model_label(report)
         for table in report["tables"]:
             if only and table["name"] not in only:
                 continue
@@ -54,6 +55,8 @@ def markdown(reports, only):
             for row in table["rows"]:
                 if row["label"].startswith("Ground Truth") and any(r["label"] == row["label"] for r in entry["rows"]):
                     continue
+                if table["name"] == "groups" and len(reports) > 1:
+                    row = dict(row, label=f"{label}, {row['label']}")
                 entry["rows"].append(row)
     out = []
     for name, t in by_name.items():
@@ -64,6 +67,15 @@ def markdown(reports, only):
             out.append(f"| {row['label']} | " + " | ".join(cell(row["values"].get(c)) for c in t["columns"]) + " |")
         out.append("")
     return "\n".join(out)
+
+
+def model_label(report):
+    """The model's row label: the first row that is not ground truth."""
+    for t in report["tables"]:
+        for r in t["rows"]:
+            if not r["label"].startswith("Ground Truth") and t["name"] != "groups":
+                return r["label"].split(",")[0]
+    return report.get("facts", {}).get("model", "model")
 
 
 def pyplot():
@@ -91,14 +103,13 @@ def plot_groups(paths, out):
     for path in paths:
         report = load_report(path)
         table = group_table(report, path)
-        label = next((r["label"] for t in report["tables"] for r in t["rows"]
-                      if not r["label"].startswith("Ground Truth")), pathlib.Path(path).stem)
-        label = label.split(",")[0]
+        label = model_label(report)
         agents = [int(r["label"].split()[-1]) for r in table["rows"]]
         for ax, (key, title) in zip(axes.flat, panels):
             gen = f"generated: {key}"
-            ys = [r["values"][gen]["mean"] for r in table["rows"]]
-            errs = [r["values"][gen]["half_width"] for r in table["rows"]]
+            values = [r["values"].get(gen) for r in table["rows"]]
+            ys = [v["mean"] if v else math.nan for v in values]
+            errs = [v["half_width"] if v else 0.0 for v in values]
             ax.errorbar(agents, ys, yerr=errs, marker="o", capsize=3, label=label)
             real = f"real: {key}"
             if not real_drawn and real in table["columns"]:

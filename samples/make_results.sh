@@ -21,6 +21,8 @@ reps=${UMF_EVAL_REPLICATIONS:-4}
 ablation_reps=${UMF_ABLATION_REPLICATIONS:-2}
 singles=${UMF_EVAL_SINGLES:-480}
 pairs=${UMF_EVAL_PAIRS:-384}
+ablation_pairs=${UMF_ABLATION_PAIRS:-288}
+ablation_groups=${UMF_ABLATION_GROUPS:-100}
 parts=("$@")
 [ ${#parts[@]} -eq 0 ] && parts=(evaluator check table1 table4 table5 plots)
 [ -x "$umf" ] || bash scripts/build.sh
@@ -33,7 +35,9 @@ eval_run() {  # name model label extra-args...
   if [ -f "$out/$name.json" ]; then echo "== $name: exists, skipped"; return; fi
   echo "== $name"
   "$umf" eval --model "$m" --evaluator "$evaluator" --data "$corpus" --split test --label "$label" \
-    --threads "$threads" --json "$out/$name.json" --csv "$out/$name.csv" "$@" | tee "$out/$name.txt"
+    --threads "$threads" --json "$out/$name.json" --csv "$out/$name.csv" "$@" > "$out/$name.txt.tmp"
+  mv "$out/$name.txt.tmp" "$out/$name.txt"
+  cat "$out/$name.txt"
 }
 
 if want evaluator && [ ! -f "$evaluator" ]; then
@@ -43,7 +47,9 @@ if want evaluator && [ ! -f "$evaluator" ]; then
     --steps 3000 --batch 64 --threads "$threads" "${resume[@]}"
 fi
 if want check && [ ! -f "$out/evaluator_check.txt" ]; then
-  "$umf" evaluator check "$evaluator" --data "$corpus" --split test --replications 20 | tee "$out/evaluator_check.txt"
+  "$umf" evaluator check "$evaluator" --data "$corpus" --split test --replications 20 > "$out/evaluator_check.txt.tmp"
+  mv "$out/evaluator_check.txt.tmp" "$out/evaluator_check.txt"
+  cat "$out/evaluator_check.txt"
 fi
 if want table1; then
   eval_run table1 "$model" "UMF default" --replications "$reps" --max-singles "$singles" --max-pairs "$pairs" \
@@ -52,15 +58,16 @@ fi
 if want table4; then
   for budget in "0,50" "5,5" "25,25"; do
     eval_run "table4_${budget/,/_}" "$model" "UMF ${budget/,//}/10" --sets pair --pflow-steps "$budget" \
-      --replications "$ablation_reps" --max-pairs "$pairs" --mm-prompts 0
+      --replications "$ablation_reps" --max-pairs "$ablation_pairs" --mm-prompts 0
   done
-  eval_run table4_45_5 "$model" "UMF 45/5/10" --sets pair --replications "$ablation_reps" --max-pairs "$pairs" --mm-prompts 0
+  eval_run table4_45_5 "$model" "UMF 45/5/10" --sets pair --replications "$ablation_reps" \
+    --max-pairs "$ablation_pairs" --mm-prompts 0
 fi
 if want table5; then
   for row in full pflow_k1 shared_transformer noise_free_path no_context_adapter no_recon_loss; do
     if [ ! -f "out/ablations/$row.umf" ]; then echo "== table5 $row: out/ablations/$row.umf missing (samples/train_ablations.sh)"; continue; fi
     eval_run "table5_$row" "out/ablations/$row.umf" "$row" --sets pair,groups --replications "$ablation_reps" \
-      --max-pairs "$pairs" --mm-prompts 0
+      --max-pairs "$ablation_pairs" --max-groups "$ablation_groups" --mm-prompts 0
   done
 fi
 if want plots; then

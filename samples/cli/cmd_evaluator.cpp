@@ -89,6 +89,7 @@ void add_evaluator_commands(CLI::App& app) {
   train->add_option("--seed", o.seed, "Seed of the weights and batches")->capture_default_str();
   train->add_option("--threads", o.threads, "CPU threads")->capture_default_str();
   train->add_flag("--resume", o.resume, "Continue the checkpoint in --work");
+  train->add_option("--init-from", o.init_from, "An evaluator file to start from (weights, sizes, vocabulary)");
   train->add_flag("--quiet", t->quiet, "No progress output");
   train->callback([t]() { run_evaluator_train(*t); });
 

@@ -235,6 +235,18 @@ TEST_F(EvaluationTest, EvaluatorFileRoundTripsAndResumeFinishesTheSameRun) {
   for (int d = 0; d < t1.dim; ++d) norm += t1.row(0)[d] * t1.row(0)[d];
   EXPECT_NEAR(norm, 1.0, 1e-5);
 
+  // A pair's embedding does not depend on who is listed first.
+  LoadOptions load;
+  load.split = "all";
+  load.fps = 20.0f;
+  load.max_clips = 2;
+  auto pairs = load_dataset((root / "corpus" / "interhuman").string(), load);
+  ASSERT_FALSE(pairs.empty());
+  PeopleMotion ab = {positions_from_features(pairs[0].people[0], 20.0f), positions_from_features(pairs[0].people[1], 20.0f)};
+  auto forward = e->embed_motions({ab});
+  auto backward = e->embed_motions({{ab[1], ab[0]}});
+  for (int d = 0; d < forward.dim; ++d) EXPECT_NEAR(forward.row(0)[d], backward.row(0)[d], 1e-5);
+
   // Stopped after 50 steps, then resumed: it finishes and writes an evaluator.
   std::atomic<bool> stop{false};
   auto o = evaluator_options("resumed");

@@ -288,6 +288,10 @@ TEST_F(TrainerTest, InitFromTakesTheUnlistedStagesFromAModel) {
   } catch (const InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("VAE does not fit"), std::string::npos) << e.what();
   }
+  bad = options("init_order");
+  bad.init_from = model_path("straight");
+  bad.stages = {"pflow"};  // S-Flow reads P-Flow's text encoder: it cannot be copied over a new one
+  EXPECT_THROW(train_model(bad), InvalidArgument);
   bad = options("init_missing");
   bad.init_from = (root / "absent.umf").string();
   EXPECT_THROW(train_model(bad), DataError);

@@ -149,14 +149,17 @@ std::vector<float> seconds_of(const std::vector<RealClip>& clips) {
   return out;
 }
 
-// Random halves of a set, for the ground-truth FID floor.
-std::pair<Embeddings, Embeddings> halves(const Embeddings& e, uint64_t seed) {
-  std::vector<int> order(static_cast<size_t>(e.rows));
+// Random halves of the rows 0..n-1. FID has a bias that grows as the sets
+// shrink, so the ground-truth floor (half against half) and the model's FID
+// (generated rows of one half against real rows of the other) use sets of
+// the same sizes.
+std::pair<std::vector<int>, std::vector<int>> halves(int n, uint64_t seed) {
+  std::vector<int> order(static_cast<size_t>(n));
   std::iota(order.begin(), order.end(), 0);
   std::mt19937_64 rng(seed);
   std::shuffle(order.begin(), order.end(), rng);
-  const auto mid = order.begin() + e.rows / 2;
-  return {select_rows(e, std::vector<int>(order.begin(), mid)), select_rows(e, std::vector<int>(mid, order.end()))};
+  const auto mid = order.begin() + n / 2;
+  return {std::vector<int>(order.begin(), mid), std::vector<int>(mid, order.end())};
 }
 
 struct SetResult {
@@ -171,7 +174,9 @@ SetResult evaluate_set(const EvalOptions& o, const std::string& name, const std:
                        const MotionEvaluator& evaluator) {
   SetResult out;
   out.text.name = name;
-  out.text.title = title;
+  out.text.title = title + (o.mm_prompts > 0 ? "; MultiModality from " + std::to_string(o.mm_prompts) + " prompts x " +
+                                                   std::to_string(o.mm_samples) + " samples, interval over prompts"
+                                             : "");
   out.text.columns = kTextColumns;
   if (static_cast<int>(clips.size()) < batch)
     throw InvalidArgument(title + ": " + std::to_string(clips.size()) + " clips do not fill one R-precision batch of " +
@@ -187,11 +192,13 @@ SetResult evaluate_set(const EvalOptions& o, const std::string& name, const std:
                                        "generate " + name + " " + std::to_string(r + 1) + "/" + std::to_string(o.replications));
     const Embeddings generated = evaluator.embed_motions(generated_people);
     auto rg = r_precision(real, text, batch, seed + 2);
-    auto [half_a, half_b] = halves(real, seed + 3);
-    std::vector<double> gt_row = {rg.top1, rg.top2, rg.top3, frechet_distance(half_a, half_b), rg.mm_dist,
+    auto [half_a, half_b] = halves(real.rows, seed + 3);
+    const Embeddings real_b = select_rows(real, half_b);
+    std::vector<double> gt_row = {rg.top1, rg.top2, rg.top3, frechet_distance(select_rows(real, half_a), real_b), rg.mm_dist,
                                   diversity(real, o.diversity_pairs, seed + 4), kNaN};
     auto rm = r_precision(generated, text, batch, seed + 2);
-    std::vector<double> model_row = {rm.top1, rm.top2, rm.top3, frechet_distance(generated, real), rm.mm_dist,
+    std::vector<double> model_row = {rm.top1, rm.top2, rm.top3, frechet_distance(select_rows(generated, half_a), real_b),
+                                     rm.mm_dist,
                                      diversity(generated, o.diversity_pairs, seed + 4), kNaN};
     for (size_t c = 0; c < kTextColumns.size(); ++c) {
       gt[c].push_back(gt_row[c]);
@@ -455,6 +462,10 @@ std::string EvalReport::to_csv() const {
 EvalReport evaluate_model(const EvalOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   if (o.replications < 1) throw InvalidArgument("at least one replication is needed");
+  if (o.group_replications < 1) throw InvalidArgument("at least one group replication is needed");
+  if (o.mm_prompts > 0 && (o.mm_samples < 2 || o.mm_pairs < 1))
+    throw InvalidArgument("MultiModality needs at least 2 samples per prompt and 1 pair");
+  if (o.diversity_pairs < 1) throw InvalidArgument("Diversity needs at least one pair");
   if (!fs::is_directory(o.data)) throw DataError(o.data, "no such corpus folder");
   auto wanted = [&](const std::string& set) { return std::find(o.sets.begin(), o.sets.end(), set) != o.sets.end(); };
   for (const auto& set : o.sets)
@@ -466,7 +477,10 @@ EvalReport evaluate_model(const EvalOptions& o) {
   SceneMaker maker(*generator, o);
   EvalOptions opts = o;
   if (opts.label.empty()) opts.label = fs::path(o.model).stem().string();
-  const float max_seconds = generator->info().max_seconds;
+  // Real clips are cut where the evaluator stops looking, whatever the
+  // model's own limit: every model is measured against the same clips.
+  const EvaluatorConfig ec = evaluator->config();
+  const float max_seconds = static_cast<float>(ec.max_frames) / ec.fps;
 
   EvalReport report;
   report.facts = {{"model", o.model}, {"evaluator", o.evaluator}, {"data", o.data}, {"split", o.split},
@@ -539,20 +553,20 @@ EvalReport check_evaluator(const MotionEvaluator& evaluator, const std::vector<s
       std::mt19937_64 rng(s + 2);
       std::shuffle(captions.begin(), captions.end(), rng);
       auto rs = r_precision(real, evaluator.embed_texts(captions), batch, s + 1);
-      auto [a, b] = halves(real, s + 3);
+      auto [a, b] = halves(real.rows, s + 3);
       const std::vector<double> t = {rt.top1, rt.top2, rt.top3, rt.mm_dist}, sh = {rs.top1, rs.top2, rs.top3, rs.mm_dist};
       for (size_t k = 0; k < 4; ++k) {
         truth[k].push_back(t[k]);
         shuffled[k].push_back(sh[k]);
       }
-      fid[0].push_back(frechet_distance(a, b));
+      fid[0].push_back(frechet_distance(select_rows(real, a), select_rows(real, b)));
     }
     MetricTable table;
     table.name = pairs ? "evaluator_pairs" : "evaluator_single";
     table.title = std::string("Evaluator on real ") + (pairs ? "pairs" : "single people") + " (batches of " +
                   std::to_string(batch) + "; chance top-1 " + std::to_string(1.0 / batch).substr(0, 5) + ")";
     table.columns = {"R-top1", "R-top2", "R-top3", "MM Dist", "FID"};
-    table.rows.push_back({"real motion, own captions",
+    table.rows.push_back({"real motion, own captions (FID: two halves)",
                           {interval95(truth[0]), interval95(truth[1]), interval95(truth[2]), interval95(truth[3]),
                            interval95(fid[0])}});
     table.rows.push_back({"real motion, shuffled captions",

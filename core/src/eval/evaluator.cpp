@@ -200,10 +200,22 @@ class TrainedEvaluator : public MotionEvaluator {
     out.dim = c.embed_dim;
     constexpr size_t kChunk = 64;
     for (size_t first = 0; first < scenes.size(); first += kChunk) {
-      std::vector<torch::Tensor> tokens;
-      for (size_t s = first; s < std::min(scenes.size(), first + kChunk); ++s)
+      std::vector<torch::Tensor> tokens, swapped;
+      std::vector<int64_t> pairs;  // rows of this chunk with two people
+      for (size_t s = first; s < std::min(scenes.size(), first + kChunk); ++s) {
         tokens.push_back(evaluator_motion_tokens(scenes[s], c));
-      append(out, e_.net->embed_motion(tokens));
+        if (scenes[s].size() == 2) {
+          swapped.push_back(evaluator_motion_tokens({scenes[s][1], scenes[s][0]}, c));
+          pairs.push_back(static_cast<int64_t>(s - first));
+        }
+      }
+      auto e = e_.net->embed_motion(tokens);
+      if (!pairs.empty()) {
+        auto index = torch::tensor(pairs);
+        auto both = e.index_select(0, index) + e_.net->embed_motion(swapped);
+        e.index_copy_(0, index, torch::nn::functional::normalize(both, torch::nn::functional::NormalizeFuncOptions().dim(1)));
+      }
+      append(out, e);
     }
     return out;
   }

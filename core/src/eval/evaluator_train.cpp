@@ -2,6 +2,7 @@
 // embeddings, single-person and two-person batches in turn, AdamW with warm-up
 // and cosine decay, atomic checkpoints and resume, a loss log.
 #include <chrono>
+#include <memory>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -20,7 +21,8 @@ namespace fs = std::filesystem;
 namespace {
 
 struct EvalClip {
-  torch::Tensor tokens;               // [people, L, F]
+  torch::Tensor tokens;               // [people, L, F], the data set's person order
+  torch::Tensor swapped;              // two people: the other order (defined only then)
   std::vector<std::string> captions;
 };
 
@@ -40,6 +42,8 @@ void load_clips(const EvaluatorTrainOptions& o, std::vector<EvalClip>& singles, 
       for (const auto& f : clip.people) people.push_back(positions_from_features(f, clip.fps));
       EvalClip c;
       c.tokens = evaluator_motion_tokens(people, o.config);
+      // Generated pairs come in either order: the evaluator learns both.
+      if (people.size() == 2) c.swapped = evaluator_motion_tokens({people[1], people[0]}, o.config);
       for (const auto& cap : clip.captions) c.captions.push_back(cap.text);
       (people.size() == 1 ? singles : pairs).push_back(std::move(c));
     }
@@ -72,6 +76,13 @@ void save_checkpoint(const std::string& path, EvaluatorNet& net, torch::optim::O
   write_file_atomic(path, bytes.str());
 }
 
+// The configuration a run trains: the options', or the initial evaluator's.
+EvaluatorConfig init_config(const EvaluatorTrainOptions& o) {
+  EvaluatorConfig c = o.init_from.empty() ? o.config : load_evaluator(o.init_from).net->config;
+  c.vocab_size = 0;
+  return c;
+}
+
 }  // namespace
 
 EvaluatorTrainSummary train_evaluator(const EvaluatorTrainOptions& o) {
@@ -97,7 +108,9 @@ EvaluatorTrainSummary train_evaluator(const EvaluatorTrainOptions& o) {
 
   int start_step = 0;
   double earlier_seconds = 0.0;
-  Vocabulary vocabulary = Vocabulary::build(texts, 2);
+  std::unique_ptr<LoadedEvaluator> init;
+  if (!o.init_from.empty() && !o.resume) init = std::make_unique<LoadedEvaluator>(load_evaluator(o.init_from));
+  Vocabulary vocabulary = init ? init->vocabulary : Vocabulary::build(texts, 2);
   torch::serialize::InputArchive resumed;
   if (o.resume) {
     c10::IValue state;
@@ -111,8 +124,12 @@ EvaluatorTrainSummary train_evaluator(const EvaluatorTrainOptions& o) {
     start_step = j.at("step").get<int>();
     earlier_seconds = j.at("seconds").get<double>();
     vocabulary = Vocabulary::from_json(j.at("vocabulary"));
+    EvaluatorConfig saved = j.at("config").get<EvaluatorConfig>();
+    saved.vocab_size = 0;
+    if (nlohmann::json(saved) != nlohmann::json(init_config(o)))
+      throw InvalidArgument(checkpoint + " was written with another evaluator configuration: resume with the same one");
   }
-  EvaluatorConfig config = o.config;
+  EvaluatorConfig config = init ? init->net->config : init_config(o);
   config.vocab_size = static_cast<int>(vocabulary.size());
   torch::manual_seed(o.seed);
   EvaluatorNet net(config);
@@ -124,15 +141,29 @@ EvaluatorTrainSummary train_evaluator(const EvaluatorTrainOptions& o) {
       throw DataError(checkpoint, "checkpoint has no weights");
     net->load(weights);
     optimizer.load(opt);
+  } else if (init) {
+    torch::NoGradGuard no_grad;
+    auto source = init->net->named_parameters();
+    for (auto& p : net->named_parameters()) p.value().copy_(source[p.key()]);
   }
   auto elapsed = [&]() {
     return earlier_seconds + std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
 
+  // A resumed log keeps the rows before the checkpoint's step only (rows
+  // written after it, before an interruption, are computed again).
   const std::string log_path = (fs::path(o.work_dir) / "loss_evaluator.csv").string();
-  std::ofstream log(log_path, start_step > 0 ? std::ios::app : std::ios::trunc);
+  std::vector<std::string> kept;
+  if (start_step > 0) {
+    std::ifstream old(log_path);
+    std::string line;
+    while (std::getline(old, line))
+      if (kept.empty() || std::stoi(line.substr(0, line.find(','))) < start_step) kept.push_back(line);
+  }
+  std::ofstream log(log_path, std::ios::trunc);
   if (!log) throw DataError(log_path, "cannot write the loss log");
-  if (start_step == 0) log << "step,loss,accuracy,batch_people,lr,elapsed_s\n";
+  if (kept.empty()) kept.push_back("step,loss,accuracy,batch_people,lr,elapsed_s");
+  for (const auto& line : kept) log << line << '\n';
 
   EvaluatorTrainSummary summary;
   summary.single_clips = static_cast<int>(singles.size());
@@ -141,7 +172,10 @@ EvaluatorTrainSummary train_evaluator(const EvaluatorTrainOptions& o) {
   double last_loss = 0.0;
   for (int step = start_step; step < o.steps; ++step) {
     auto state = [&](int s) {
-      return nlohmann::json{{"step", s}, {"seconds", elapsed()}, {"vocabulary", vocabulary.to_json()}};
+      EvaluatorConfig saved = config;
+      saved.vocab_size = 0;
+      return nlohmann::json{
+          {"step", s}, {"seconds", elapsed()}, {"vocabulary", vocabulary.to_json()}, {"config", saved}};
     };
     if (o.stop && o.stop->load()) {
       save_checkpoint(checkpoint, net, optimizer, state(step));
@@ -164,7 +198,8 @@ EvaluatorTrainSummary train_evaluator(const EvaluatorTrainOptions& o) {
     std::vector<std::string> captions;
     for (int b = 0; b < o.batch; ++b) {
       const auto& clip = set[order[static_cast<size_t>(b)]];
-      motions.push_back(clip.tokens);
+      const bool swap = clip.swapped.defined() && std::bernoulli_distribution(0.5)(rng);
+      motions.push_back(swap ? clip.swapped : clip.tokens);
       captions.push_back(clip.captions[std::uniform_int_distribution<size_t>(0, clip.captions.size() - 1)(rng)]);
     }
     const double lr = learning_rate(o.lr, step, o.steps, warmup);
@@ -204,7 +239,9 @@ EvaluatorTrainSummary train_evaluator(const EvaluatorTrainOptions& o) {
                              {"lr", o.lr},               {"temperature", o.temperature},
                              {"final_loss", last_loss},  {"seconds", elapsed()},
                              {"single_clips", singles.size()}, {"pair_clips", pairs.size()},
-                             {"data", o.data},           {"seed", o.seed}};
+                             {"data", o.data},           {"seed", o.seed},
+                             {"init_from", o.init_from}};
+  if (init && init->training.is_object()) training["initial_training"] = init->training;
   save_evaluator(o.out, net, vocabulary, training);
   summary.finished = true;
   summary.steps = o.steps;

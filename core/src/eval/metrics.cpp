@@ -132,6 +132,7 @@ double nearest_distance(const Embeddings& queries, const Embeddings& reference, 
       if (grouped && query_group[static_cast<size_t>(q)] == reference_group[static_cast<size_t>(r)]) continue;
       best = std::min(best, distance(queries, q, reference, r));
     }
+    if (!std::isfinite(best)) throw InvalidArgument("nearest distance: a query has no reference outside its group");
     sum += best;
   }
   return sum / queries.rows;

@@ -309,10 +309,23 @@ void copy_module_weights(torch::nn::Module& to, const torch::nn::Module& from, c
 }
 
 // Takes every stage not being trained from a finished model (--init-from).
+// Later stages are trained on what earlier ones give (the VAE's latents,
+// P-Flow's text encoder), so only stages after every retrained one may be
+// retrained: copying S-Flow while P-Flow retrains is refused.
 void initialise_from_model(const TrainOptions& o, const LoadedModel& init, RunState& state, UmfModel& model) {
   auto listed = [&](const std::string& s) { return std::find(o.stages.begin(), o.stages.end(), s) != o.stages.end(); };
+  std::vector<std::string> source_done;
+  if (init.metadata.training.contains("completed")) source_done = init.metadata.training["completed"].get<std::vector<std::string>>();
+  bool retrained_before = false;
   for (const auto& stage : kStageOrder) {
-    if (listed(stage)) continue;
+    if (listed(stage)) {
+      retrained_before = true;
+      continue;
+    }
+    if (retrained_before)
+      throw InvalidArgument("--init-from: the " + stage + " stage depends on a stage this run retrains; list it in --stages too");
+    if (std::find(source_done.begin(), source_done.end(), stage) == source_done.end())
+      throw InvalidArgument("--init-from: " + o.init_from + " has no trained " + stage + " stage to take");
     if (stage == "vae") copy_module_weights(*model->vae, *init.model->vae, "VAE");
     if (stage == "pflow") {
       copy_module_weights(*model->text, *init.model->text, "text encoder");
@@ -323,6 +336,9 @@ void initialise_from_model(const TrainOptions& o, const LoadedModel& init, RunSt
     if (init.metadata.training.contains(stage)) state.metadata.training[stage] = init.metadata.training[stage];
   }
   state.metadata.training["init_from"] = o.init_from;
+  // The copied flows were trained on the source's latent statistics.
+  if (!listed("vae") && init.metadata.training.contains("latents"))
+    state.latents = LatentStats::from_json(init.metadata.training["latents"]);
 }
 
 // A batch of VAE windows: x [B, L, 262], valid [B, L].

@@ -1,6 +1,7 @@
 // The evaluation protocol (InterGen's, DESIGN section 9) for a UMF model on a
 // corpus split: text-motion metrics for single people and pairs (a Ground
-// Truth row and the model's row, 95% intervals over replications), physical
+// Truth row and the model's row, 95% intervals over replications, except
+// MultiModality: measured once, its interval runs over prompts), physical
 // metrics of generated against real motion, and per-agent metrics on the
 // group scenes (N = 3..10, never trained on) that show whether error
 // accumulates with the agent index. Also the evaluator's own sanity check.

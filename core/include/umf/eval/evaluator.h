@@ -7,7 +7,10 @@
 //
 // Motion enters as joint positions, the same way for ground truth and for
 // generated scenes: resampled to the evaluator's fps, put in the frame of the
-// first person's first pose, cut to the longest window it covers.
+// first person's first pose, cut to the longest window it covers. Two people
+// are embedded in both orders and the two embeddings averaged, so a pair's
+// embedding does not depend on who is listed first (training draws either
+// order).
 //
 // Torch-free header.
 #pragma once
@@ -80,6 +83,9 @@ struct EvaluatorTrainOptions {
   int checkpoint_every = 200;
   int max_clips = -1;        // per data set
   bool resume = false;
+  // An evaluator file to start from (its weights, configuration and
+  // vocabulary), for a further run on other data or with other options.
+  std::string init_from;
   uint64_t seed = 1;
   int threads = 1;
   // (step, total, loss, elapsed seconds); step 0 with total < 0 while loading.

@@ -30,11 +30,13 @@ struct RetrievalScores {
 };
 // Rows of `motions` and `texts` belong together. They are shuffled into
 // batches of `batch` (the remainder is dropped); within a batch each motion
-// ranks all captions by distance. Throws InvalidArgument if fewer rows than
-// one batch.
+// ranks all captions by distance. A caption at exactly the same distance as
+// the motion's own (an identical caption of another clip) does not push it
+// down. Throws InvalidArgument if fewer rows than one batch.
 RetrievalScores r_precision(const Embeddings& motions, const Embeddings& texts, int batch, uint64_t seed);
 
-// Mean distance between `pairs` random pairs of rows (two disjoint draws).
+// Mean distance between `pairs` random pairs of distinct rows (drawn with
+// replacement).
 double diversity(const Embeddings& embeddings, int pairs, uint64_t seed);
 
 // Per prompt, the mean distance between `pairs` random pairs of its samples;
@@ -43,7 +45,8 @@ double multimodality(const std::vector<Embeddings>& groups, int pairs, uint64_t 
 
 // Mean distance from each row of `queries` to its nearest row of `reference`,
 // skipping reference rows whose `reference_group` equals the query's group
-// (pass empty vectors to skip nothing).
+// (pass empty vectors to skip nothing). Throws InvalidArgument when a query
+// has no reference row left.
 double nearest_distance(const Embeddings& queries, const Embeddings& reference,
                         const std::vector<int>& query_group = {}, const std::vector<int>& reference_group = {});
 

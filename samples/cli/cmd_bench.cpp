@@ -53,7 +53,8 @@ double decode_flops(const UmfConfig& c, double frames, int agents) {
 }
 
 double budget_flops(const UmfConfig& c, int low, int high, int sflow, int agents, double frames) {
-  const double text = 12.0;  // a typical prompt with BOS/EOS
+  // A typical prompt has 12 tokens with BOS/EOS; a pooled-text model feeds none of them.
+  const double text = c.flow_text_tokens ? 12.0 : 0.0;
   const double coarse = c.latent_tokens / std::pow(4.0, c.pyramid_stages - 1);
   double f = low * denoiser_flops(c, c.pflow_layers, low > 0 ? coarse : c.latent_tokens, text) +
              high * denoiser_flops(c, c.pflow_layers, c.latent_tokens, text);
@@ -121,6 +122,10 @@ void run_bench(const BenchOptions& o) {
     std::snprintf(name, sizeof name, "%d/%d/%d", b.low, b.high, b.sflow);
     std::printf("  %-22s %10.2f %10.3f %10.1f %11.2fx\n", name, gf, t, gf / t, full_time / t);
   }
+  // The pyramid acts on P-Flow alone: N = 1 leaves out S-Flow's fixed 10 steps.
+  const double prior_pyramid = time_of(45, 5, 10, 1), prior_full = time_of(0, 50, 10, 1);
+  std::printf("  P-Flow only (N = 1): 45/5 %.3f s, 0/50 %.3f s, %.2fx\n", prior_pyramid, prior_full,
+              prior_full / prior_pyramid);
   std::printf("\nAgents, budget 45/5/10\n  %-8s %10s %14s %10s\n", "N", "time (s)", "per extra (s)", "GFLOP/s");
   double t2 = 0.0, previous = 0.0;
   int previous_n = 0;
@@ -136,16 +141,18 @@ void run_bench(const BenchOptions& o) {
   }
   if (t2 > 0.0) std::printf("\nN = 2 takes %.3f s (target 0.6 s)\n", t2);
 
-  // Many scenes in one pass (what `umf eval` and batch jobs do).
-  std::printf("\nScenes per pass, N = 2, budget 45/5/10\n  %-8s %10s %14s %12s\n", "scenes", "time (s)",
-              "per scene (s)", "vs one pass");
-  const double single = t2 > 0.0 ? t2 : time_of(45, 5, 10, 2);
-  for (int scenes : {8, 32}) {
+  // Many scenes in one pass (what `umf eval` and batch jobs do). With one
+  // scene a low-resolution step multiplies matrices of 14 rows, too small for
+  // the BLAS to run near its peak; many scenes show the pyramid where the
+  // step time follows the FLOPs.
+  auto batch_time = [&](int scenes, int low, int high) {
     std::vector<GenerateParams> batch(static_cast<size_t>(scenes), default_generate_params());
     for (auto& p : batch) {
       p.prompt = o.prompt;
       p.agents = 2;
       p.seconds = o.seconds;
+      p.pflow_low_steps = low;
+      p.pflow_high_steps = high;
     }
     std::vector<double> t;
     for (int r = 0; r < std::max(1, o.repeats / 2); ++r) {
@@ -153,8 +160,15 @@ void run_bench(const BenchOptions& o) {
       generator->generate_batch(batch);
       t.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
     }
-    const double m = median(t);
-    std::printf("  %-8d %10.3f %14.3f %11.2fx\n", scenes, m, m / scenes, single / (m / scenes));
+    return median(t);
+  };
+  std::printf("\nScenes per pass, N = 2\n  %-8s %14s %14s %12s %14s %12s\n", "scenes", "45/5/10 (s)", "per scene (s)",
+              "vs one pass", "0/50/10 (s)", "pyramid");
+  const double single = t2 > 0.0 ? t2 : time_of(45, 5, 10, 2);
+  for (int scenes : {8, 32}) {
+    const double pyramid = batch_time(scenes, 45, 5), full = batch_time(scenes, 0, 50);
+    std::printf("  %-8d %14.3f %14.3f %11.2fx %14.3f %11.2fx\n", scenes, pyramid, pyramid / scenes,
+                single / (pyramid / scenes), full, full / pyramid);
   }
 }
 

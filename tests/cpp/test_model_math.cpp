@@ -30,6 +30,20 @@ TEST(ModelConfig, PresetsValidateAndRoundTripThroughJson) {
   EXPECT_EQ(UmfConfig::default_small().grid_side(), 4);
 }
 
+TEST(ModelConfig, FilesWithoutFlowTextTokensKeepEveryTextToken) {
+  // Presets condition the flows on the pooled prompt alone, as the official code does.
+  EXPECT_FALSE(UmfConfig::default_small().flow_text_tokens);
+  EXPECT_FALSE(UmfConfig::paper().flow_text_tokens);
+  nlohmann::json j = UmfConfig::default_small();
+  EXPECT_FALSE(j.get<UmfConfig>().flow_text_tokens);
+  // A file written before the field existed fed every text token to the flows.
+  j.erase("flow_text_tokens");
+  EXPECT_TRUE(j.get<UmfConfig>().flow_text_tokens);
+  // Any other missing field is still an error.
+  j.erase("flow_width");
+  EXPECT_THROW(j.get<UmfConfig>(), nlohmann::json::exception);
+}
+
 TEST(ModelConfig, RejectsInconsistentSizesAndMissingFields) {
   UmfConfig c;
   c.latent_tokens = 12;

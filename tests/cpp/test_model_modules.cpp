@@ -233,6 +233,36 @@ TEST_F(FlowTest, GuidanceIsOneBatchedForwardOfBothBranches) {
   EXPECT_THROW(d->forward(z, t, ds, cond, 0), c10::Error);
 }
 
+TEST_F(FlowTest, FlowsSeeTextTokensOnlyWhenConfiguredTo) {
+  auto vocab = Vocabulary::build({"a man walks forward", "a man runs"});
+  for (bool with_tokens : {false, true}) {
+    auto c = tiny_config();
+    c.flow_text_tokens = with_tokens;
+    FlowDenoiser d(FlowDenoiserOptions::pflow(c));
+    TextEncoder text(c);
+    torch::NoGradGuard no_grad;
+    d->out->weight.normal_(0, 0.5);
+    auto cond = text->forward(ids_of(vocab, {"a man walks", "a man runs"}, c.text_max_len));
+    auto z = torch::randn({2, 4, 4}), t = torch::tensor({0.3f, 0.8f}), ds = torch::tensor({0L, 1L});
+    auto v = d->forward(z, t, ds, cond, 1);
+    // Other token features with the same pooled feature.
+    TextCondition other_tokens = cond;
+    other_tokens.tokens = cond.tokens + torch::randn(cond.tokens.sizes());
+    TextCondition other_pooled = cond;
+    other_pooled.pooled = cond.pooled + torch::randn(cond.pooled.sizes());
+    EXPECT_GT(max_abs_diff(d->forward(z, t, ds, other_pooled, 1), v), 1e-4);
+    if (with_tokens) {
+      EXPECT_GT(max_abs_diff(d->forward(z, t, ds, other_tokens, 1), v), 1e-4);
+      EXPECT_EQ(d->prefix_pos.size(0), 3 + c.text_max_len);
+    } else {
+      EXPECT_EQ(max_abs_diff(d->forward(z, t, ds, other_tokens, 1), v), 0.0);
+      // The sequence is [time, data set, pooled text, latents]: no text-token weights exist.
+      EXPECT_EQ(d->prefix_pos.size(0), 3);
+      EXPECT_EQ(d->named_parameters().find("text_proj.weight"), nullptr);
+    }
+  }
+}
+
 TEST_F(FlowTest, PFlowTrainingStepReachesTextAndDenoiser) {
   auto c = tiny_config();
   PFlow pflow(c);

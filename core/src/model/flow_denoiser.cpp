@@ -14,6 +14,7 @@ FlowDenoiserOptions FlowDenoiserOptions::pflow(const UmfConfig& c) {
   o.latent_dim = c.latent_dim;
   o.text_width = c.text_width;
   o.text_max_len = c.text_max_len;
+  o.text_tokens = c.flow_text_tokens;
   o.num_datasets = c.num_datasets;
   o.full_side = c.grid_side();
   o.levels = c.pyramid_stages;
@@ -41,9 +42,9 @@ FlowDenoiserImpl::FlowDenoiserImpl(const FlowDenoiserOptions& o) : options(o) {
                                                                torch::nn::Linear(w, w)));
   dataset_embed = register_module("dataset_embed", torch::nn::Embedding(o.num_datasets, w));
   pooled_proj = register_module("pooled_proj", torch::nn::Linear(o.text_width, w));
-  text_proj = register_module("text_proj", torch::nn::Linear(o.text_width, w));
+  if (o.text_tokens) text_proj = register_module("text_proj", torch::nn::Linear(o.text_width, w));
   latent_in = register_module("latent_in", torch::nn::Linear(o.latent_dim, w));
-  prefix_pos = register_parameter("prefix_pos", torch::randn({3 + o.text_max_len, w}) * 0.02);
+  prefix_pos = register_parameter("prefix_pos", torch::randn({3 + (o.text_tokens ? o.text_max_len : 0), w}) * 0.02);
   for (int l = 0; l < o.levels; ++l) {
     const int side = o.full_side >> (o.levels - 1 - l);
     latent_pos.push_back(register_parameter("latent_pos_" + std::to_string(l), torch::randn({side * side, w}) * 0.02));
@@ -59,16 +60,22 @@ torch::Tensor FlowDenoiserImpl::forward(const torch::Tensor& z, const torch::Ten
                                         const TextCondition& cond, int level) {
   // z: [B, n, r], t: [B], dataset: [B], cond.tokens: [B, L, dt], cond.pooled: [B, dt]
   TORCH_CHECK(level >= 0 && level < options.levels, "flow denoiser: no resolution level ", level);
-  const int64_t B = z.size(0), n = z.size(1), L = cond.tokens.size(1);
+  const int64_t B = z.size(0), n = z.size(1);
+  const int64_t L = options.text_tokens ? cond.tokens.size(1) : 0;
   TORCH_CHECK(n == latent_pos[level].size(0), "flow denoiser: ", n, " tokens at level ", level);
   TORCH_CHECK(L <= options.text_max_len && cond.batch() == B, "flow denoiser: text condition does not fit");
   // prefix: [B, 3, w] = time, data set, pooled text
   auto prefix = torch::stack({time_mlp->forward(timestep_features(t, options.width)),
                               dataset_embed->forward(dataset), pooled_proj->forward(cond.pooled)},
                              1);
+  auto latent = latent_in->forward(z) + latent_pos[level].unsqueeze(0);             // [B, n, w]
+  if (!options.text_tokens) {
+    // Every token is real: no key mask is needed.
+    auto seq = torch::cat({prefix + prefix_pos.unsqueeze(0), latent}, 1);           // [B, 3 + n, w]
+    return out->forward(stack->forward(seq, {}).slice(1, 3, 3 + n));                // [B, n, r]
+  }
   auto text = text_proj->forward(cond.tokens);                                      // [B, L, w]
   auto head = torch::cat({prefix, text}, 1) + prefix_pos.slice(0, 0, 3 + L).unsqueeze(0);
-  auto latent = latent_in->forward(z) + latent_pos[level].unsqueeze(0);             // [B, n, w]
   auto seq = torch::cat({head, latent}, 1);                                         // [B, 3 + L + n, w]
   auto valid = torch::cat({torch::ones({B, 3}, torch::kBool), cond.valid, torch::ones({B, n}, torch::kBool)}, 1);
   seq = stack->forward(seq, valid);

@@ -15,7 +15,7 @@ namespace umf {
   X(sflow_layers) X(flow_heads) X(flow_ff) X(flow_dropout) X(num_datasets)                \
   X(adapter_width) X(adapter_layers) X(adapter_heads) X(max_agents) X(pyramid_stages)     \
   X(gamma) X(text_dropout) X(lambda_recon) X(sflow_context_recon) X(sflow_use_adapter)    \
-  X(sflow_share_pflow) X(pflow_steps) X(sflow_steps) X(guidance)
+  X(sflow_share_pflow) X(flow_text_tokens) X(pflow_steps) X(sflow_steps) X(guidance)
 
 void to_json(nlohmann::json& j, const UmfConfig& c) {
   j = nlohmann::json::object();
@@ -25,7 +25,10 @@ void to_json(nlohmann::json& j, const UmfConfig& c) {
 }
 
 void from_json(const nlohmann::json& j, UmfConfig& c) {
-#define UMF_READ(f) j.at(#f).get_to(c.f);
+  // Files written before flow_text_tokens existed fed every text token to the flows.
+  nlohmann::json filled = j;
+  if (filled.is_object() && !filled.contains("flow_text_tokens")) filled["flow_text_tokens"] = true;
+#define UMF_READ(f) filled.at(#f).get_to(c.f);
   UMF_CONFIG_FIELDS(UMF_READ)
 #undef UMF_READ
 }

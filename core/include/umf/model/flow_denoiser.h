@@ -1,11 +1,14 @@
 // The flow transformer shared by every P-Flow stage (and, with its own
 // weights, by S-Flow): one pre-norm transformer over
-//   [time embedding, data-set token, pooled text token, text tokens, latent tokens]
+//   [time embedding, data-set token, pooled text token, (text tokens), latent tokens]
 // with learned positions (one table per pyramid resolution for the latent
 // tokens); the velocity is read from the latent positions, Linear to r.
+// The text tokens are optional (UmfConfig::flow_text_tokens): without them
+// the fixed prefix is 3 tokens, so the 4 low-resolution latent tokens make a
+// sequence of 7 against 19 at full resolution.
 //
-// Checkpoint names: time_mlp.{0,2}, dataset_embed, pooled_proj, text_proj,
-// latent_in, prefix_pos, latent_pos_<level>, stack.*, out.
+// Checkpoint names: time_mlp.{0,2}, dataset_embed, pooled_proj, text_proj
+// (with text tokens only), latent_in, prefix_pos, latent_pos_<level>, stack.*, out.
 #pragma once
 
 #include <torch/torch.h>
@@ -21,6 +24,7 @@ struct FlowDenoiserOptions {
   double dropout = 0.0;
   int latent_dim = 32;
   int text_width = 256, text_max_len = 32;
+  bool text_tokens = false;  // feed every text token, not only the pooled one
   int num_datasets = 2;
   int full_side = 4;  // side of the full-resolution token grid
   int levels = 2;     // resolutions: level l has side full_side / 2^(levels-1-l)

@@ -54,6 +54,11 @@ struct UmfConfig {
   int adapter_layers = 2;
   int adapter_heads = 4;
   int max_agents = 16;        // agent-index embedding of the context adapter
+  // false: the flows see the prompt as its one pooled token, as the official
+  // code does, so a low-resolution pyramid step costs about a third of a
+  // full one; true: every text token enters the flow sequence too (the
+  // layout of model files written before this field existed).
+  bool flow_text_tokens = false;
 
   // ---- pyramid (P-Flow)
   int pyramid_stages = 2;     // K; 1 = plain rectified flow
@@ -85,7 +90,8 @@ struct UmfConfig {
 };
 
 void to_json(nlohmann::json& j, const UmfConfig& c);
-// Every field must be present; throws nlohmann::json::exception otherwise.
+// Every field must be present (flow_text_tokens, added later, defaults to
+// true when absent); throws nlohmann::json::exception otherwise.
 void from_json(const nlohmann::json& j, UmfConfig& c);
 
 }  // namespace umf

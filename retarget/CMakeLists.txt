@@ -3,6 +3,8 @@ add_library(umf_retarget
   src/skeleton.cpp
   src/kinematics.cpp
   src/foot_lock.cpp
+  src/body_capsules.cpp
+  src/agent_separation.cpp
   src/bvh.cpp
   src/atomic_file.cpp
   src/scene.cpp

@@ -13,6 +13,7 @@ endfunction()
 
 umf_test(test_representation)
 umf_test(test_physics_check)
+umf_test(test_agent_separation)
 umf_test(test_wordnet)
 umf_test(test_scene)
 umf_test(test_datasets)

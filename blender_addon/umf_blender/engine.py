@@ -65,13 +65,14 @@ class Request:
     """Everything one generation needs, captured on the main thread."""
 
     def __init__(self, prompt, agents=1, seconds=6.0, seed=0, quality="DEFAULT", guidance=3.0, model_path="",
-                 threads=0, backend="AUTO", cli_path=""):
+                 threads=0, backend="AUTO", cli_path="", keep_apart=True):
         self.prompt = prompt
         self.agents = agents
         self.seconds = seconds
         self.seed = seed
         self.pflow_steps, self.sflow_steps = QUALITY_PRESETS.get(quality, QUALITY_PRESETS["DEFAULT"])
         self.guidance = guidance
+        self.keep_apart = keep_apart
         self.model_path = model_path
         self.threads = threads or (os.cpu_count() or 1)
         self.backend = backend
@@ -150,7 +151,8 @@ class Engine:
             return generator.generate(request.prompt, agents=request.agents, seconds=request.seconds,
                                       seed=request.seed, pflow_steps=request.pflow_steps,
                                       sflow_steps=request.sflow_steps, guidance=request.guidance,
-                                      threads=request.threads, progress=on_progress)
+                                      threads=request.threads, progress=on_progress,
+                                      keep_apart=request.keep_apart)
         except umf.Cancelled as e:
             raise Cancelled("Generation cancelled") from e
         except umf.Error as e:
@@ -181,6 +183,8 @@ class Engine:
                 "--seed", request.seed, "--pflow-steps", "%d,%d" % request.pflow_steps,
                 "--sflow-steps", request.sflow_steps, "--guidance", request.guidance, "--threads", request.threads,
                 "--quiet", "--out", out]
+        if not request.keep_apart:
+            args.append("--no-keep-apart")
         if path:
             args += ["--model", path]
         if progress is not None:

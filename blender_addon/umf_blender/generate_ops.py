@@ -12,7 +12,8 @@ def make_request(context):
     prefs = preferences.get(context)
     return engine.Request(prompt=s.prompt, agents=s.agents, seconds=s.seconds, seed=s.seed, quality=s.quality,
                           guidance=s.guidance, model_path=bpy.path.abspath(prefs.model_path) if prefs.model_path else "",
-                          threads=prefs.threads, backend=prefs.backend, cli_path=prefs.cli_path)
+                          threads=prefs.threads, backend=prefs.backend, cli_path=prefs.cli_path,
+                          keep_apart=s.keep_apart)
 
 
 def scene_json_text(scene):

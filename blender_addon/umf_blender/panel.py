@@ -22,6 +22,7 @@ class UMF_PT_generate(bpy.types.Panel):
         row.prop(s, "seed")
         row.operator("umf.randomize_seed", text="", icon="FILE_REFRESH")
         col.prop(s, "guidance")
+        col.prop(s, "keep_apart")
         layout.prop(s, "quality")
         layout.prop(s, "target_rig")
         if s.target_rig is not None:

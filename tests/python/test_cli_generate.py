@@ -52,6 +52,26 @@ def test_budgets_and_unknown_words(run_umf, model, tmp_path):
     assert "zorbles" in result.stderr
 
 
+def test_people_are_kept_apart_by_whole_body_shifts(run_umf, model, tmp_path):
+    kept, raw = tmp_path / "kept.json", tmp_path / "raw.json"
+    generate(run_umf, model, kept, prompt="three people stand together", agents=3)
+    generate(run_umf, model, raw, "--no-keep-apart", prompt="three people stand together", agents=3)
+    pk = np.array([a["positions"] for a in json.loads(kept.read_text())["agents"]])
+    pr = np.array([a["positions"] for a in json.loads(raw.read_text())["agents"]])
+
+    def closest_pelvises(p):
+        return min(np.linalg.norm(p[i, :, 0, [0, 2]] - p[j, :, 0, [0, 2]], axis=0).min()
+                   for i in range(len(p)) for j in range(i + 1, len(p)))
+
+    # Two pelvis spheres of 11 cm never overlap after separation.
+    assert closest_pelvises(pk) >= 0.21
+    # Only whole people move, horizontally: poses relative to the pelvis and heights are the model's.
+    np.testing.assert_allclose(pk - pk[:, :, :1], pr - pr[:, :, :1], atol=1e-4)
+    np.testing.assert_allclose(pk[..., 1], pr[..., 1], atol=1e-5)
+    if closest_pelvises(pr) < 0.2:
+        assert np.abs(pk - pr).max() > 0.01
+
+
 @pytest.mark.parametrize("args, needle", [
     (["--agents", "0"], "agents must be between 1 and"),
     (["--agents", "999"], "agents must be between 1 and"),

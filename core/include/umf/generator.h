@@ -36,6 +36,9 @@ struct GenerateParams {
   int sflow_steps = 10;       // S-Flow steps per further agent
   float guidance = 3.0f;      // classifier-free guidance scale (1 = none)
   bool use_rk4 = false;       // RK4 instead of Euler (4 evaluations per step)
+  // Shift people apart where their trunks or legs overlap (agent_separation.h);
+  // false returns the model's placement untouched.
+  bool keep_apart = true;
   int threads = 0;            // torch intra-op threads; 0 keeps the current setting
   // Called with (fraction done in [0, 1], stage name). May be empty.
   std::function<void(float, const std::string&)> progress;

@@ -94,6 +94,7 @@ class SceneMaker {
         p.pflow_high_steps = o_.pflow_high_steps;
         p.sflow_steps = o_.sflow_steps;
         p.guidance = o_.guidance;
+        p.keep_apart = o_.keep_apart;
         params.push_back(std::move(p));
       }
       for (auto& scene : g_.generate_batch(params)) {
@@ -486,7 +487,8 @@ EvalReport evaluate_model(const EvalOptions& o) {
   report.facts = {{"model", o.model}, {"evaluator", o.evaluator}, {"data", o.data}, {"split", o.split},
                   {"replications", std::to_string(o.replications)},
                   {"budget", std::to_string(o.pflow_low_steps) + "/" + std::to_string(o.pflow_high_steps) + "/" +
-                                 std::to_string(o.sflow_steps) + ", guidance " + std::to_string(o.guidance).substr(0, 4)}};
+                                 std::to_string(o.sflow_steps) + ", guidance " + std::to_string(o.guidance).substr(0, 4)},
+                  {"keep apart", o.keep_apart ? "yes" : "no"}};
   MetricTable physics{"physics", "Physical metrics (lower is better; real motion for reference)", kPhysicsColumns, {}};
   auto physics_rows = [&](const std::string& what, const SetResult& r) {
     std::vector<Interval> real, gen;

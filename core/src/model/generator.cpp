@@ -12,6 +12,7 @@
 #include "umf/core/wordnet.h"
 #include "umf/model/latent_stats.h"
 #include "umf/model/model_file.h"
+#include "umf/retarget/agent_separation.h"
 
 #ifndef UMF_DEFAULT_MODEL
 #define UMF_DEFAULT_MODEL "samples/models/umf-default.umf"
@@ -178,6 +179,7 @@ class ModelGenerator : public Generator {
       }
       scene.agents.push_back(std::move(agent));
     }
+    if (q.keep_apart) separate_agents(scene);
     return scene;
   }
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "umf/core/datasets.h"
+#include "umf/retarget/body_capsules.h"  // capsule_overlap
 
 namespace umf {
 
@@ -28,9 +29,6 @@ struct ClipPhysics {
 };
 
 ClipPhysics measure_clip_physics(const MotionClip& clip);
-
-// Deepest overlap between the capsule bodies of two poses (0 when apart).
-double capsule_overlap(const JointPositions& a, const JointPositions& b);
 
 struct PhysicsThresholds {
   double bone_drift_m = 0.001;

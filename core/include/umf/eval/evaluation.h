@@ -60,6 +60,7 @@ struct EvalOptions {
   int mm_pairs = 10;
   int pflow_low_steps = 45, pflow_high_steps = 5, sflow_steps = 10;
   float guidance = 3.0f;
+  bool keep_apart = true;         // the generator's separation of overlapping people
   int generation_batch = 32;      // scenes per pass of the networks
   uint64_t seed = 1;
   int threads = 0;                // torch threads; 0 keeps the current setting

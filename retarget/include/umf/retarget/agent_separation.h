@@ -1,0 +1,34 @@
+// Keeps generated people out of each other. A model trained on few scenes
+// places later agents too close to earlier ones (see docs/RESULTS.md); this
+// step shifts whole agents horizontally, smoothly over time, until no two
+// bodies' trunk and leg capsules overlap. Arms and hands are left free so
+// that handshakes and hugs keep their contact. Shifts are horizontal only,
+// so feet stay on the ground; every joint of an agent moves together, so the
+// pose and the bone lengths are unchanged.
+#pragma once
+
+#include "umf/retarget/scene.h"
+
+namespace umf {
+
+struct SeparationOptions {
+  float clearance_m = 0.02f;       // gap kept between the capsules of two people
+  float smoothing_seconds = 0.25f; // sigma of the Gaussian the shifts are smoothed with over time
+  int max_iterations = 40;
+  float tolerance_m = 0.005f;      // done once no overlap exceeds this
+};
+
+struct SeparationReport {
+  double overlap_before_m = 0.0;  // deepest trunk/leg overlap between two people, before
+  double overlap_after_m = 0.0;   // and after
+  double largest_shift_m = 0.0;   // largest horizontal shift given to any agent at any frame
+  int iterations = 0;
+};
+
+// Deepest overlap between the trunk and leg capsules of two poses (0 when apart).
+double trunk_overlap(const JointPositions& a, const JointPositions& b);
+
+// Shifts the agents of `scene` in place. Scenes of one agent are unchanged.
+SeparationReport separate_agents(Scene& scene, const SeparationOptions& options = {});
+
+}  // namespace umf

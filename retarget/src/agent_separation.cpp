@@ -1,0 +1,133 @@
+#include "umf/retarget/agent_separation.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+#include <glm/vec2.hpp>
+
+#include "umf/retarget/body_capsules.h"
+
+namespace umf {
+namespace {
+
+// Bones (named by the joint they end at) that must not interpenetrate: pelvis
+// sphere, hips, spine, neck, head, thighs and shins. Feet are left out too:
+// they are planted and shifting them would only slide them.
+constexpr std::array<int, 12> kTrunkBones = {kPelvis, kLeftHip, kRightHip, kSpine1, kSpine2, kSpine3,
+                                             kNeck,   kHead,    kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle};
+
+glm::vec3 bone_start(const JointPositions& p, int joint) { return joint == 0 ? p[0] : p[smpl_parents()[joint]]; }
+
+struct Contact {
+  float depth = 0.0f;  // radii + clearance - distance; <= 0 when apart
+  glm::vec2 push{0.0f};  // horizontal unit direction from a to b, zero when undetermined
+};
+
+// The deepest trunk contact between poses a and b, each shifted horizontally.
+Contact deepest_contact(const JointPositions& a, glm::vec2 shift_a, const JointPositions& b, glm::vec2 shift_b,
+                        float clearance) {
+  const glm::vec3 sa(shift_a.x, 0.0f, shift_a.y), sb(shift_b.x, 0.0f, shift_b.y);
+  Contact best;
+  best.depth = -1e9f;
+  glm::vec3 from{0.0f}, to{0.0f};
+  for (int i : kTrunkBones)
+    for (int j : kTrunkBones) {
+      auto c = closest_points(bone_start(a, i) + sa, a[i] + sa, bone_start(b, j) + sb, b[j] + sb);
+      float depth = bone_radius(i) + bone_radius(j) + clearance - c.distance;
+      if (depth > best.depth) {
+        best.depth = depth;
+        from = c.on_p;
+        to = c.on_q;
+      }
+    }
+  glm::vec2 d(to.x - from.x, to.z - from.z);
+  if (glm::length(d) < 1e-3f) d = glm::vec2(b[kPelvis].x + sb.x - a[kPelvis].x - sa.x, b[kPelvis].z + sb.z - a[kPelvis].z - sa.z);
+  if (glm::length(d) >= 1e-3f) best.push = glm::normalize(d);
+  return best;
+}
+
+// Horizontal reach of a pose's trunk capsules around its pelvis, for quick rejection.
+float trunk_reach(const JointPositions& p) {
+  float reach = 0.0f;
+  for (int j : kTrunkBones) reach = std::max(reach, glm::length(glm::vec2(p[j].x - p[0].x, p[j].z - p[0].z)));
+  return reach + 0.12f;
+}
+
+// Zero-phase Gaussian smoothing over time, edges clamped.
+std::vector<glm::vec2> smoothed(const std::vector<glm::vec2>& x, float sigma_frames) {
+  if (sigma_frames <= 0.0f) return x;
+  const int radius = static_cast<int>(std::ceil(3.0f * sigma_frames)), T = static_cast<int>(x.size());
+  std::vector<float> w(static_cast<size_t>(2 * radius + 1));
+  for (int k = -radius; k <= radius; ++k) w[static_cast<size_t>(k + radius)] = std::exp(-0.5f * k * k / (sigma_frames * sigma_frames));
+  std::vector<glm::vec2> out(x.size(), glm::vec2(0.0f));
+  for (int t = 0; t < T; ++t) {
+    float total = 0.0f;
+    for (int k = -radius; k <= radius; ++k) {
+      int s = std::clamp(t + k, 0, T - 1);
+      out[static_cast<size_t>(t)] += w[static_cast<size_t>(k + radius)] * x[static_cast<size_t>(s)];
+      total += w[static_cast<size_t>(k + radius)];
+    }
+    out[static_cast<size_t>(t)] /= total;
+  }
+  return out;
+}
+
+}  // namespace
+
+double trunk_overlap(const JointPositions& a, const JointPositions& b) {
+  return std::max(0.0f, deepest_contact(a, glm::vec2(0.0f), b, glm::vec2(0.0f), 0.0f).depth);
+}
+
+SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
+  SeparationReport report;
+  const int N = static_cast<int>(scene.agents.size()), T = scene.num_frames();
+  if (N < 2 || T == 0) return report;
+  std::vector<std::vector<float>> reach(static_cast<size_t>(N), std::vector<float>(static_cast<size_t>(T)));
+  for (int k = 0; k < N; ++k)
+    for (int t = 0; t < T; ++t) reach[k][t] = trunk_reach(scene.agents[k].joints.frames[t]);
+  std::vector<std::vector<glm::vec2>> shift(static_cast<size_t>(N), std::vector<glm::vec2>(static_cast<size_t>(T), glm::vec2(0.0f)));
+
+  auto pose = [&](int k, int t) -> const JointPositions& { return scene.agents[k].joints.frames[t]; };
+  for (int iteration = 0; iteration <= o.max_iterations; ++iteration) {
+    std::vector<std::vector<glm::vec2>> push(static_cast<size_t>(N), std::vector<glm::vec2>(static_cast<size_t>(T), glm::vec2(0.0f)));
+    double worst = 0.0;
+    for (int t = 0; t < T; ++t)
+      for (int a = 0; a < N; ++a)
+        for (int b = a + 1; b < N; ++b) {
+          glm::vec2 pa = glm::vec2(pose(a, t)[0].x, pose(a, t)[0].z) + shift[a][t];
+          glm::vec2 pb = glm::vec2(pose(b, t)[0].x, pose(b, t)[0].z) + shift[b][t];
+          if (glm::length(pb - pa) > reach[a][t] + reach[b][t] + o.clearance_m) continue;
+          Contact c = deepest_contact(pose(a, t), shift[a][t], pose(b, t), shift[b][t], o.clearance_m);
+          if (c.depth <= 0.0f) continue;
+          worst = std::max(worst, static_cast<double>(c.depth - o.clearance_m));
+          glm::vec2 dir = c.push;
+          if (glm::length(dir) == 0.0f) {
+            // Coincident bodies: a fixed direction per pair keeps the result deterministic.
+            const float angle = 2.399963f * static_cast<float>(a * N + b);  // golden angle
+            dir = glm::vec2(std::cos(angle), std::sin(angle));
+          }
+          push[a][t] -= 0.5f * c.depth * dir;
+          push[b][t] += 0.5f * c.depth * dir;
+        }
+    if (iteration == 0) report.overlap_before_m = worst;
+    report.overlap_after_m = worst;
+    report.iterations = iteration;
+    if (worst <= o.tolerance_m || iteration == o.max_iterations) break;
+    for (int k = 0; k < N; ++k) {
+      auto smooth = smoothed(push[k], o.smoothing_seconds * scene.fps);
+      for (int t = 0; t < T; ++t) shift[k][t] += smooth[t];
+    }
+  }
+
+  for (int k = 0; k < N; ++k)
+    for (int t = 0; t < T; ++t) {
+      const glm::vec3 s(shift[k][t].x, 0.0f, shift[k][t].y);
+      report.largest_shift_m = std::max(report.largest_shift_m, static_cast<double>(glm::length(s)));
+      for (auto& joint : scene.agents[k].joints.frames[t]) joint += s;
+    }
+  return report;
+}
+
+}  // namespace umf

@@ -1,0 +1,124 @@
+// Keeping people apart: overlapping trunks are shifted apart horizontally and
+// smoothly, poses and heights are untouched, people who are already apart or
+// touch only with their hands are left exactly as they were.
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <glm/geometric.hpp>
+
+#include "umf/retarget/agent_separation.h"
+#include "umf/retarget/body_capsules.h"
+#include "umf/retarget/skeleton.h"
+
+using namespace umf;
+
+namespace {
+
+// A rest-pose body whose pelvis follows x(t), z(t).
+AgentMotion walker(int frames, const std::function<glm::vec2(int)>& path) {
+  AgentMotion a;
+  a.joints.fps = 20.0f;
+  const auto rest = smpl_reference_skeleton().rest_positions();
+  for (int t = 0; t < frames; ++t) {
+    auto pose = rest;
+    const glm::vec2 p = path(t);
+    for (auto& j : pose) j += glm::vec3(p.x - rest[0].x, 0.0f, p.y - rest[0].z);
+    a.joints.frames.push_back(pose);
+  }
+  return a;
+}
+
+Scene scene_of(std::vector<AgentMotion> agents) {
+  Scene s;
+  s.fps = 20.0f;
+  s.agents = std::move(agents);
+  return s;
+}
+
+double worst_trunk_overlap(const Scene& s) {
+  double worst = 0.0;
+  for (int t = 0; t < s.num_frames(); ++t)
+    for (size_t a = 0; a < s.agents.size(); ++a)
+      for (size_t b = a + 1; b < s.agents.size(); ++b)
+        worst = std::max(worst, trunk_overlap(s.agents[a].joints.frames[t], s.agents[b].joints.frames[t]));
+  return worst;
+}
+
+// Every joint of every frame moved by the same horizontal vector as the pelvis.
+void expect_rigid_horizontal_shift(const Scene& before, const Scene& after) {
+  for (size_t k = 0; k < before.agents.size(); ++k)
+    for (int t = 0; t < before.num_frames(); ++t) {
+      const auto& p = before.agents[k].joints.frames[t];
+      const auto& q = after.agents[k].joints.frames[t];
+      const glm::vec3 shift = q[0] - p[0];
+      EXPECT_NEAR(shift.y, 0.0f, 1e-6f);
+      for (int j = 0; j < kNumJoints; ++j) EXPECT_LT(glm::length((q[j] - p[j]) - shift), 1e-5f) << k << " " << t << " " << j;
+    }
+}
+
+}  // namespace
+
+TEST(AgentSeparation, CoincidentPeopleEndApartWithTheirPosesKept) {
+  // Three people on one spot, walking together: the worst case of a collapsed group.
+  auto path = [](int t) { return glm::vec2(0.0f, 0.02f * t); };
+  Scene before = scene_of({walker(60, path), walker(60, path), walker(60, path)});
+  ASSERT_GT(worst_trunk_overlap(before), 0.2);
+  Scene after = before;
+  SeparationOptions o;
+  auto report = separate_agents(after, o);
+  EXPECT_GT(report.overlap_before_m, 0.2);
+  EXPECT_LE(report.overlap_after_m, o.tolerance_m);
+  EXPECT_LE(worst_trunk_overlap(after), o.tolerance_m + 1e-4);
+  expect_rigid_horizontal_shift(before, after);
+  // A constant overlap gives a (nearly) constant shift: nobody jitters.
+  for (size_t k = 0; k < after.agents.size(); ++k)
+    for (int t = 1; t < after.num_frames(); ++t) {
+      glm::vec3 d0 = after.agents[k].joints.frames[t - 1][0] - before.agents[k].joints.frames[t - 1][0];
+      glm::vec3 d1 = after.agents[k].joints.frames[t][0] - before.agents[k].joints.frames[t][0];
+      EXPECT_LT(glm::length(d1 - d0), 0.01f) << k << " " << t;
+    }
+}
+
+TEST(AgentSeparation, PeopleWhoAreApartOrTouchOnlyWithHandsAreUntouched) {
+  const auto rest = smpl_reference_skeleton().rest_positions();
+  // 2 m apart.
+  Scene far = scene_of({walker(20, [](int) { return glm::vec2(0.0f); }), walker(20, [](int) { return glm::vec2(2.0f, 0.0f); })});
+  Scene kept = far;
+  auto report = separate_agents(kept);
+  EXPECT_EQ(report.overlap_before_m, 0.0);
+  EXPECT_EQ(report.largest_shift_m, 0.0);
+  for (int t = 0; t < 20; ++t) EXPECT_EQ(kept.agents[1].joints.frames[t], far.agents[1].joints.frames[t]);
+
+  // Face to face with arms reaching into the other's space: hands overlap, trunks do not.
+  const float arm_span = glm::length(rest[kLeftWrist] - rest[kRightWrist]);
+  Scene hands = scene_of({walker(10, [](int) { return glm::vec2(0.0f); }),
+                          walker(10, [&](int) { return glm::vec2(0.5f * arm_span + 0.05f, 0.0f); })});
+  ASSERT_GT(capsule_overlap(hands.agents[0].joints.frames[0], hands.agents[1].joints.frames[0]), 0.0);
+  ASSERT_EQ(trunk_overlap(hands.agents[0].joints.frames[0], hands.agents[1].joints.frames[0]), 0.0);
+  Scene after = hands;
+  EXPECT_EQ(separate_agents(after).largest_shift_m, 0.0);
+
+  // One person: nothing to do.
+  Scene one = scene_of({walker(5, [](int) { return glm::vec2(0.0f); })});
+  EXPECT_EQ(separate_agents(one).iterations, 0);
+}
+
+TEST(AgentSeparation, WalkingThroughSomeoneBecomesWalkingPast) {
+  // Person 2 walks straight through person 1, who stands still.
+  const int T = 80;
+  Scene before = scene_of({walker(T, [](int) { return glm::vec2(0.0f); }),
+                           walker(T, [](int t) { return glm::vec2(0.0f, -2.0f + 0.05f * t); })});
+  ASSERT_GT(worst_trunk_overlap(before), 0.2);
+  Scene after = before;
+  auto report = separate_agents(after);
+  EXPECT_LE(worst_trunk_overlap(after), SeparationOptions{}.tolerance_m + 1e-4);
+  EXPECT_LE(report.overlap_after_m, SeparationOptions{}.tolerance_m);
+  expect_rigid_horizontal_shift(before, after);
+  // Far from the crossing (first and last frames) the people are barely moved.
+  for (int k = 0; k < 2; ++k)
+    for (int t : {0, T - 1}) EXPECT_LT(glm::length(after.agents[k].joints.frames[t][0] - before.agents[k].joints.frames[t][0]), 0.02f);
+  // Deterministic.
+  Scene again = before;
+  separate_agents(again);
+  for (int t = 0; t < T; ++t) EXPECT_EQ(again.agents[1].joints.frames[t], after.agents[1].joints.frames[t]);
+}

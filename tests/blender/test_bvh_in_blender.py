@@ -9,29 +9,19 @@ the armature has the 22 SMPL bones, the action spans the file's frames, and
 bone heads match the reader's joints within 1 cm (Blender is Z up: a Y-up
 point (x, y, z) imports as (x, -z, y)).
 """
-import builtins
 import json
+import os
 import sys
 
 import bpy
 
+sys.dont_write_bytecode = True  # keep the source tree free of __pycache__
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import addon_test_util as util  # noqa: E402
+
 
 def import_bvh(path):
-    # Debian's Blender 3.4.1 importer opens files with mode 'rU', which Python
-    # 3.11 rejects; map it to 'r' for the duration of the import only.
-    real_open = builtins.open
-
-    def open_without_u(file, mode="r", *args, **kwargs):
-        if isinstance(mode, str) and "U" in mode:
-            mode = mode.replace("U", "") or "r"
-        return real_open(file, mode, *args, **kwargs)
-
-    builtins.open = open_without_u
-    try:
-        result = bpy.ops.import_anim.bvh(filepath=path, global_scale=1.0, frame_start=1, use_fps_scale=False,
-                                         rotate_mode="NATIVE", axis_forward="-Z", axis_up="Y")
-    finally:
-        builtins.open = real_open
+    result = util.import_bvh(path)
     if result != {"FINISHED"}:
         raise RuntimeError(f"{path}: Blender's BVH importer returned {result}")
     armatures = [o for o in bpy.context.scene.objects if o.type == "ARMATURE"]

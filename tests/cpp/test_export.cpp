@@ -30,6 +30,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtx/quaternion.hpp>
 
+#include "test_util.h"
 #include "umf/error.h"
 #include "umf/retarget/bvh.h"
 #include "umf/retarget/fbx.h"
@@ -43,11 +44,7 @@ namespace {
 
 const std::string kCmuClip = "/usr/share/assimp/models/BVH/01_01.bvh";
 
-fs::path temp_dir() {
-  fs::path p = fs::temp_directory_path() / ("umf_test_export_" + std::to_string(::getpid()));
-  fs::create_directories(p);
-  return p;
-}
+fs::path temp_dir() { return umf::test::scratch_dir("export"); }
 
 std::string temp_path(const std::string& name) { return (temp_dir() / name).string(); }
 

@@ -23,6 +23,7 @@
 #include <glm/geometric.hpp>
 #include <glm/gtx/quaternion.hpp>
 
+#include "test_util.h"
 #include "umf/error.h"
 #include "umf/retarget/bone_map.h"
 #include "umf/retarget/bvh.h"
@@ -37,16 +38,10 @@ namespace {
 
 const std::string kBvhDir = "/usr/share/assimp/models/BVH/";
 
-fs::path temp_dir() {
-  fs::path p = fs::temp_directory_path() / ("umf_test_retarget_" + std::to_string(::getpid()));
-  fs::create_directories(p);
-  return p;
-}
+fs::path temp_dir() { return umf::test::scratch_dir("retarget"); }
 
 std::string write_text(const std::string& name, const std::string& text) {
-  std::string path = (temp_dir() / name).string();
-  std::ofstream(path) << text;
-  return path;
+  return umf::test::write_scratch_text("retarget", name, text);
 }
 
 bool have_cmu() { return fs::exists(kBvhDir + "01_01.bvh"); }

@@ -18,6 +18,7 @@
 #include "umf/core/error.h"
 #include "umf/core/features.h"
 #include "umf/core/physics_check.h"
+#include "umf/core/seed_mix.h"
 
 namespace umf {
 namespace fs = std::filesystem;
@@ -32,12 +33,7 @@ struct RealClip {
   float seconds = 0.0f;
 };
 
-uint64_t mix(uint64_t a, uint64_t b) {
-  uint64_t z = a * 0x9E3779B97F4A7C15ull + b + 0x632BE59BD9B4E019ull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+uint64_t mix(uint64_t a, uint64_t b) { return mix_seed(a, b); }
 
 // The clips of one data set and split at `fps`, a seeded random subset of
 // `max_clips` when that is not -1. Mirrored copies are left out.

@@ -14,6 +14,7 @@
 #include "umf/core/datasets.h"
 #include "umf/core/error.h"
 #include "umf/core/features.h"
+#include "umf/core/seed_mix.h"
 #include "umf/eval/evaluator.h"
 
 namespace umf {
@@ -56,12 +57,7 @@ double learning_rate(double base, int step, int total, int warmup) {
   return base * 0.5 * (1.0 + std::cos(M_PI * progress));
 }
 
-uint64_t step_seed(uint64_t seed, int step) {
-  uint64_t z = seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(step) + 0x2545F4914F6CDD1Dull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+uint64_t step_seed(uint64_t seed, int step) { return mix_seed(seed, static_cast<uint64_t>(step), 0x2545F4914F6CDD1Dull); }
 
 void save_checkpoint(const std::string& path, EvaluatorNet& net, torch::optim::Optimizer& optimizer,
                      const nlohmann::json& state) {

@@ -17,6 +17,7 @@
 #include "umf/core/error.h"
 #include "umf/core/features.h"
 #include "umf/core/wordnet.h"
+#include "umf/core/seed_mix.h"
 #include "umf/model/latent_stats.h"
 #include "umf/model/model_file.h"
 
@@ -60,13 +61,8 @@ std::vector<std::pair<std::string, int>> data_sources(const std::vector<std::str
   return out;
 }
 
-uint64_t mix(uint64_t a, uint64_t b) {
-  // splitmix64 of a combined key: independent streams per (seed, stage, step).
-  uint64_t z = a * 0x9E3779B97F4A7C15ull + b + 0x632BE59BD9B4E019ull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+// Independent streams per (seed, stage, step).
+uint64_t mix(uint64_t a, uint64_t b) { return mix_seed(a, b); }
 
 uint64_t step_seed(uint64_t seed, const std::string& stage, int step) {
   uint64_t s = seed;

@@ -6,7 +6,7 @@ named hand above the shoulder, kicking lifts the named foot, sitting lowers
 the pelvis, shaking hands brings two right hands together; people keep apart
 and stay on the ground.
 
-    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--json out.json]
+    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--json out.json] [--no-keep-apart]
 
 Prints one line per prompt and check with the pass rate over seeds.
 """
@@ -115,6 +115,8 @@ def run(args):
                 out = pathlib.Path(tmp) / "scene.json"
                 cmd = [args.umf, "generate", "--prompt", prompt, "--agents", str(agents), "--seconds", str(seconds),
                        "--seed", str(seed), "--out", str(out), "--model", args.model, "--quiet"]
+                if args.no_keep_apart:
+                    cmd.append("--no-keep-apart")
                 done = subprocess.run(cmd, capture_output=True, text=True)
                 if done.returncode != 0:
                     sys.exit(f"umf generate failed for '{prompt}': {done.stderr}")
@@ -142,6 +144,8 @@ def main():
     parser.add_argument("--model", default=str(ROOT / "samples" / "models" / "umf-default.umf"))
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--json")
+    parser.add_argument("--no-keep-apart", action="store_true",
+                        help="check the model's own placement (no separation of overlapping people)")
     run(parser.parse_args())
 
 

@@ -83,40 +83,71 @@ double trunk_overlap(const JointPositions& a, const JointPositions& b) {
 SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
   SeparationReport report;
   const int N = static_cast<int>(scene.agents.size()), T = scene.num_frames();
-  if (N < 2 || T == 0) return report;
+  if (N < 2 || T == 0) {
+    report.converged = true;
+    return report;
+  }
+  validate_scene(scene, "separate_agents");
+  const float sigma_frames = std::isfinite(scene.fps) && scene.fps > 0.0f
+                                 ? std::min(o.smoothing_seconds * scene.fps, static_cast<float>(T))
+                                 : 0.0f;
   std::vector<std::vector<float>> reach(static_cast<size_t>(N), std::vector<float>(static_cast<size_t>(T)));
   for (int k = 0; k < N; ++k)
     for (int t = 0; t < T; ++t) reach[k][t] = trunk_reach(scene.agents[k].joints.frames[t]);
   std::vector<std::vector<glm::vec2>> shift(static_cast<size_t>(N), std::vector<glm::vec2>(static_cast<size_t>(T), glm::vec2(0.0f)));
 
   auto pose = [&](int k, int t) -> const JointPositions& { return scene.agents[k].joints.frames[t]; };
+  std::vector<Contact> contacts(static_cast<size_t>(T));
   for (int iteration = 0; iteration <= o.max_iterations; ++iteration) {
     std::vector<std::vector<glm::vec2>> push(static_cast<size_t>(N), std::vector<glm::vec2>(static_cast<size_t>(T), glm::vec2(0.0f)));
     double worst = 0.0;
-    for (int t = 0; t < T; ++t)
-      for (int a = 0; a < N; ++a)
-        for (int b = a + 1; b < N; ++b) {
+    for (int a = 0; a < N; ++a)
+      for (int b = a + 1; b < N; ++b) {
+        for (int t = 0; t < T; ++t) {
+          contacts[t] = Contact{};
           glm::vec2 pa = glm::vec2(pose(a, t)[0].x, pose(a, t)[0].z) + shift[a][t];
           glm::vec2 pb = glm::vec2(pose(b, t)[0].x, pose(b, t)[0].z) + shift[b][t];
           if (glm::length(pb - pa) > reach[a][t] + reach[b][t] + o.clearance_m) continue;
-          Contact c = deepest_contact(pose(a, t), shift[a][t], pose(b, t), shift[b][t], o.clearance_m);
-          if (c.depth <= 0.0f) continue;
-          worst = std::max(worst, static_cast<double>(c.depth - o.clearance_m));
-          glm::vec2 dir = c.push;
-          if (glm::length(dir) == 0.0f) {
+          contacts[t] = deepest_contact(pose(a, t), shift[a][t], pose(b, t), shift[b][t], o.clearance_m);
+          if (contacts[t].depth > 0.0f) worst = std::max(worst, static_cast<double>(contacts[t].depth - o.clearance_m));
+        }
+        // One direction per stretch of contact: someone walking through
+        // another is pushed to one side for the whole encounter, not back
+        // before it and forward after it (which smoothing would cancel).
+        for (int first = 0; first < T;) {
+          if (contacts[first].depth <= 0.0f) {
+            ++first;
+            continue;
+          }
+          int end = first;
+          glm::vec2 sum(0.0f);
+          while (end < T && contacts[end].depth > 0.0f) sum += contacts[end++].push;
+          glm::vec2 dir = sum;
+          if (glm::length(dir) < 0.1f) {
+            // Head-on: directions cancel. Step aside, perpendicular to the first contact's direction.
+            const glm::vec2 along = contacts[first].push;
+            dir = glm::vec2(-along.y, along.x);
+          }
+          if (glm::length(dir) < 1e-3f) {
             // Coincident bodies: a fixed direction per pair keeps the result deterministic.
             const float angle = 2.399963f * static_cast<float>(a * N + b);  // golden angle
             dir = glm::vec2(std::cos(angle), std::sin(angle));
           }
-          push[a][t] -= 0.5f * c.depth * dir;
-          push[b][t] += 0.5f * c.depth * dir;
+          dir = glm::normalize(dir);
+          for (int t = first; t < end; ++t) {
+            push[a][t] -= 0.5f * contacts[t].depth * dir;
+            push[b][t] += 0.5f * contacts[t].depth * dir;
+          }
+          first = end;
         }
+      }
     if (iteration == 0) report.overlap_before_m = worst;
     report.overlap_after_m = worst;
     report.iterations = iteration;
-    if (worst <= o.tolerance_m || iteration == o.max_iterations) break;
+    report.converged = worst <= o.tolerance_m;
+    if (report.converged || iteration == o.max_iterations) break;
     for (int k = 0; k < N; ++k) {
-      auto smooth = smoothed(push[k], o.smoothing_seconds * scene.fps);
+      auto smooth = smoothed(push[k], sigma_frames);
       for (int t = 0; t < T; ++t) shift[k][t] += smooth[t];
     }
   }

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
 
+#include "umf/error.h"
 #include "umf/retarget/agent_separation.h"
 #include "umf/retarget/body_capsules.h"
 #include "umf/retarget/skeleton.h"
@@ -104,21 +105,33 @@ TEST(AgentSeparation, PeopleWhoAreApartOrTouchOnlyWithHandsAreUntouched) {
 }
 
 TEST(AgentSeparation, WalkingThroughSomeoneBecomesWalkingPast) {
-  // Person 2 walks straight through person 1, who stands still.
+  // Person 2 walks straight through person 1, who stands still: exactly
+  // through the middle, 1 cm to the side, and half a frame out of phase.
   const int T = 80;
-  Scene before = scene_of({walker(T, [](int) { return glm::vec2(0.0f); }),
-                           walker(T, [](int t) { return glm::vec2(0.0f, -2.0f + 0.05f * t); })});
-  ASSERT_GT(worst_trunk_overlap(before), 0.2);
-  Scene after = before;
-  auto report = separate_agents(after);
-  EXPECT_LE(worst_trunk_overlap(after), SeparationOptions{}.tolerance_m + 1e-4);
-  EXPECT_LE(report.overlap_after_m, SeparationOptions{}.tolerance_m);
-  expect_rigid_horizontal_shift(before, after);
-  // Far from the crossing (first and last frames) the people are barely moved.
-  for (int k = 0; k < 2; ++k)
-    for (int t : {0, T - 1}) EXPECT_LT(glm::length(after.agents[k].joints.frames[t][0] - before.agents[k].joints.frames[t][0]), 0.02f);
-  // Deterministic.
-  Scene again = before;
-  separate_agents(again);
-  for (int t = 0; t < T; ++t) EXPECT_EQ(again.agents[1].joints.frames[t], after.agents[1].joints.frames[t]);
+  for (glm::vec2 offset : {glm::vec2(0.0f), glm::vec2(0.01f, 0.0f), glm::vec2(0.0f, -0.025f)}) {
+    SCOPED_TRACE(testing::Message() << "offset " << offset.x << ", " << offset.y);
+    Scene before = scene_of({walker(T, [](int) { return glm::vec2(0.0f); }),
+                             walker(T, [&](int t) { return offset + glm::vec2(0.0f, -2.0f + 0.05f * t); })});
+    ASSERT_GT(worst_trunk_overlap(before), 0.15);
+    Scene after = before;
+    auto report = separate_agents(after);
+    EXPECT_TRUE(report.converged);
+    EXPECT_LE(worst_trunk_overlap(after), SeparationOptions{}.tolerance_m + 1e-4);
+    EXPECT_LE(report.overlap_after_m, SeparationOptions{}.tolerance_m);
+    // Stepping aside needs about the two bodies' width, not more.
+    EXPECT_LT(report.largest_shift_m, 0.4);
+    expect_rigid_horizontal_shift(before, after);
+    // Far from the crossing (first and last frames) the people are barely moved.
+    for (int k = 0; k < 2; ++k)
+      for (int t : {0, T - 1}) EXPECT_LT(glm::length(after.agents[k].joints.frames[t][0] - before.agents[k].joints.frames[t][0]), 0.02f);
+    // Deterministic.
+    Scene again = before;
+    separate_agents(again);
+    for (int t = 0; t < T; ++t) EXPECT_EQ(again.agents[1].joints.frames[t], after.agents[1].joints.frames[t]);
+  }
+}
+
+TEST(AgentSeparation, ScenesOfUnequalLengthAreRejected) {
+  Scene bad = scene_of({walker(10, [](int) { return glm::vec2(0.0f); }), walker(8, [](int) { return glm::vec2(0.0f); })});
+  EXPECT_THROW(separate_agents(bad), DataError);
 }

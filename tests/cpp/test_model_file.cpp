@@ -171,6 +171,38 @@ TEST_F(ModelFileTest, BadFilesThrowDataErrorNamingPathAndProblem) {
   EXPECT_NE(error_of([&] { load_model(dir.string()); }).find("not a file"), std::string::npos);
 }
 
+TEST_F(ModelFileTest, VersionOneFilesLoadWithEveryTextTokenInTheFlows) {
+  // A version 1 file: flows built with text tokens, no flow_text_tokens field.
+  auto c = test::tiny_config();
+  c.flow_text_tokens = true;
+  UmfModel model(c);
+  auto meta = metadata(c);
+  nlohmann::json config = c;
+  config.erase("flow_text_tokens");
+  auto write_version = [&](int64_t version, const std::string& name) {
+    torch::serialize::OutputArchive archive;
+    model->save(archive);
+    archive.write("umf_format", c10::IValue(std::string("umf-model")));
+    archive.write("umf_version", c10::IValue(version));
+    archive.write("umf_metadata",
+                  c10::IValue(nlohmann::json({{"config", config},
+                                              {"normalization", {{"mean", meta.stats.mean}, {"std", meta.stats.std}}},
+                                              {"vocabulary", meta.vocabulary.to_json()},
+                                              {"fps", 30.0},
+                                              {"trained", false},
+                                              {"training", nlohmann::json::object()}})
+                                  .dump()));
+    archive.save_to(path(name));
+    return path(name);
+  };
+  auto loaded = load_model(write_version(1, "v1.umf"));
+  EXPECT_TRUE(loaded.metadata.config.flow_text_tokens);
+  EXPECT_TRUE(torch::equal(loaded.model->pflow->denoiser->prefix_pos, model->pflow->denoiser->prefix_pos));
+  // A file from a newer build says so.
+  auto newer = error_of([&] { load_model(write_version(99, "v99.umf")); });
+  EXPECT_NE(newer.find("newer than this build"), std::string::npos) << newer;
+}
+
 TEST_F(ModelFileTest, SaveRejectsMetadataThatDoesNotFit) {
   auto c = test::tiny_config();
   UmfModel model(c);

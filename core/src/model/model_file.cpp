@@ -10,7 +10,9 @@ namespace umf {
 
 namespace {
 constexpr const char* kFormat = "umf-model";
-constexpr int64_t kVersion = 1;
+// Version 2 added UmfConfig::flow_text_tokens; version 1 files read as true.
+constexpr int64_t kVersion = 2;
+constexpr int64_t kOldestVersion = 1;
 
 void check_metadata(const UmfModelImpl& model, const ModelMetadata& m) {
   if (nlohmann::json(m.config) != nlohmann::json(model.config))
@@ -79,8 +81,12 @@ LoadedModel load_model(const std::string& path) {
   c10::IValue format, version, meta_value;
   if (!archive.try_read("umf_format", format) || !format.isString() || format.toStringRef() != kFormat)
     throw DataError(path, "not a UMF model file (no umf_format entry)");
-  if (!archive.try_read("umf_version", version) || !version.isInt() || version.toInt() != kVersion)
+  if (!archive.try_read("umf_version", version) || !version.isInt())
     throw DataError(path, "unsupported UMF model file version");
+  if (version.toInt() > kVersion)
+    throw DataError(path, "model file version " + std::to_string(version.toInt()) + " is newer than this build reads (" +
+                              std::to_string(kOldestVersion) + " to " + std::to_string(kVersion) + "): update umf");
+  if (version.toInt() < kOldestVersion) throw DataError(path, "unsupported UMF model file version");
   if (!archive.try_read("umf_metadata", meta_value) || !meta_value.isString())
     throw DataError(path, "model file has no metadata");
 

@@ -4,7 +4,9 @@
 // bodies' trunk and leg capsules overlap. Arms and hands are left free so
 // that handshakes and hugs keep their contact. Shifts are horizontal only,
 // so feet stay on the ground; every joint of an agent moves together, so the
-// pose and the bone lengths are unchanged.
+// pose and the bone lengths are unchanged. A shift that changes while a foot
+// is planted slides that foot; the solver's foot locking (foot_lock.h) pins
+// it again when rotations are solved for export.
 #pragma once
 
 #include "umf/retarget/scene.h"
@@ -23,12 +25,14 @@ struct SeparationReport {
   double overlap_after_m = 0.0;   // and after
   double largest_shift_m = 0.0;   // largest horizontal shift given to any agent at any frame
   int iterations = 0;
+  bool converged = false;         // overlap_after_m within the tolerance
 };
 
 // Deepest overlap between the trunk and leg capsules of two poses (0 when apart).
 double trunk_overlap(const JointPositions& a, const JointPositions& b);
 
 // Shifts the agents of `scene` in place. Scenes of one agent are unchanged.
+// Throws DataError for a scene validate_scene rejects (agents of unequal length).
 SeparationReport separate_agents(Scene& scene, const SeparationOptions& options = {});
 
 }  // namespace umf

@@ -20,22 +20,44 @@ constexpr std::array<int, 12> kTrunkBones = {kPelvis, kLeftHip, kRightHip, kSpin
 
 glm::vec3 bone_start(const JointPositions& p, int joint) { return joint == 0 ? p[0] : p[smpl_parents()[joint]]; }
 
+// The trunk bones of one pose as segments, with a bounding sphere each.
+struct TrunkSegments {
+  std::array<glm::vec3, kTrunkBones.size()> start, end, centre;
+  std::array<float, kTrunkBones.size()> bound;  // half length + capsule radius
+};
+
+TrunkSegments trunk_segments(const JointPositions& p) {
+  TrunkSegments s;
+  for (size_t i = 0; i < kTrunkBones.size(); ++i) {
+    s.start[i] = bone_start(p, kTrunkBones[i]);
+    s.end[i] = p[kTrunkBones[i]];
+    s.centre[i] = 0.5f * (s.start[i] + s.end[i]);
+    s.bound[i] = 0.5f * glm::length(s.end[i] - s.start[i]) + bone_radius(kTrunkBones[i]);
+  }
+  return s;
+}
+
 struct Contact {
   float depth = 0.0f;  // radii + clearance - distance; <= 0 when apart
   glm::vec2 push{0.0f};  // horizontal unit direction from a to b, zero when undetermined
 };
 
 // The deepest trunk contact between poses a and b, each shifted horizontally.
-Contact deepest_contact(const JointPositions& a, glm::vec2 shift_a, const JointPositions& b, glm::vec2 shift_b,
+// Bone pairs whose bounding spheres are apart by more than the clearance are
+// skipped: they cannot be the deepest contact of two touching bodies.
+Contact deepest_contact(const TrunkSegments& a, glm::vec2 shift_a, const TrunkSegments& b, glm::vec2 shift_b,
                         float clearance) {
-  const glm::vec3 sa(shift_a.x, 0.0f, shift_a.y), sb(shift_b.x, 0.0f, shift_b.y);
+  const glm::vec3 offset(shift_b.x - shift_a.x, 0.0f, shift_b.y - shift_a.y);  // b relative to a
   Contact best;
   best.depth = -1e9f;
   glm::vec3 from{0.0f}, to{0.0f};
-  for (int i : kTrunkBones)
-    for (int j : kTrunkBones) {
-      auto c = closest_points(bone_start(a, i) + sa, a[i] + sa, bone_start(b, j) + sb, b[j] + sb);
-      float depth = bone_radius(i) + bone_radius(j) + clearance - c.distance;
+  for (size_t i = 0; i < kTrunkBones.size(); ++i)
+    for (size_t j = 0; j < kTrunkBones.size(); ++j) {
+      const glm::vec3 gap = b.centre[j] + offset - a.centre[i];
+      const float reach = a.bound[i] + b.bound[j] + clearance;
+      if (glm::dot(gap, gap) > reach * reach) continue;
+      auto c = closest_points(a.start[i], a.end[i], b.start[j] + offset, b.end[j] + offset);
+      float depth = bone_radius(kTrunkBones[i]) + bone_radius(kTrunkBones[j]) + clearance - c.distance;
       if (depth > best.depth) {
         best.depth = depth;
         from = c.on_p;
@@ -43,7 +65,12 @@ Contact deepest_contact(const JointPositions& a, glm::vec2 shift_a, const JointP
       }
     }
   glm::vec2 d(to.x - from.x, to.z - from.z);
-  if (glm::length(d) < 1e-3f) d = glm::vec2(b[kPelvis].x + sb.x - a[kPelvis].x - sa.x, b[kPelvis].z + sb.z - a[kPelvis].z - sa.z);
+  if (best.depth <= 0.0f) return best;
+  if (glm::length(d) < 1e-3f) {
+    // Centred on each other: fall back to the pelvises.
+    const glm::vec3 pelvis_gap = b.start[0] + offset - a.start[0];
+    d = glm::vec2(pelvis_gap.x, pelvis_gap.z);
+  }
   if (glm::length(d) >= 1e-3f) best.push = glm::normalize(d);
   return best;
 }
@@ -77,7 +104,7 @@ std::vector<glm::vec2> smoothed(const std::vector<glm::vec2>& x, float sigma_fra
 }  // namespace
 
 double trunk_overlap(const JointPositions& a, const JointPositions& b) {
-  return std::max(0.0f, deepest_contact(a, glm::vec2(0.0f), b, glm::vec2(0.0f), 0.0f).depth);
+  return std::max(0.0f, deepest_contact(trunk_segments(a), glm::vec2(0.0f), trunk_segments(b), glm::vec2(0.0f), 0.0f).depth);
 }
 
 SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
@@ -92,8 +119,12 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
                                  ? std::min(o.smoothing_seconds * scene.fps, static_cast<float>(T))
                                  : 0.0f;
   std::vector<std::vector<float>> reach(static_cast<size_t>(N), std::vector<float>(static_cast<size_t>(T)));
+  std::vector<std::vector<TrunkSegments>> segments(static_cast<size_t>(N), std::vector<TrunkSegments>(static_cast<size_t>(T)));
   for (int k = 0; k < N; ++k)
-    for (int t = 0; t < T; ++t) reach[k][t] = trunk_reach(scene.agents[k].joints.frames[t]);
+    for (int t = 0; t < T; ++t) {
+      reach[k][t] = trunk_reach(scene.agents[k].joints.frames[t]);
+      segments[k][t] = trunk_segments(scene.agents[k].joints.frames[t]);
+    }
   std::vector<std::vector<glm::vec2>> shift(static_cast<size_t>(N), std::vector<glm::vec2>(static_cast<size_t>(T), glm::vec2(0.0f)));
 
   auto pose = [&](int k, int t) -> const JointPositions& { return scene.agents[k].joints.frames[t]; };
@@ -108,7 +139,7 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
           glm::vec2 pa = glm::vec2(pose(a, t)[0].x, pose(a, t)[0].z) + shift[a][t];
           glm::vec2 pb = glm::vec2(pose(b, t)[0].x, pose(b, t)[0].z) + shift[b][t];
           if (glm::length(pb - pa) > reach[a][t] + reach[b][t] + o.clearance_m) continue;
-          contacts[t] = deepest_contact(pose(a, t), shift[a][t], pose(b, t), shift[b][t], o.clearance_m);
+          contacts[t] = deepest_contact(segments[a][t], shift[a][t], segments[b][t], shift[b][t], o.clearance_m);
           if (contacts[t].depth > 0.0f) worst = std::max(worst, static_cast<double>(contacts[t].depth - o.clearance_m));
         }
         // One direction per stretch of contact: someone walking through

@@ -80,8 +80,9 @@ void run_bench(const BenchOptions& o) {
   auto generator = Generator::load(path);
   const UmfConfig config = load_model(path).metadata.config;
   const double frames = std::round(o.seconds * config.fps);
-  auto time_of = [&](int low, int high, int sflow, int agents) {
+  auto time_of = [&](int low, int high, int sflow, int agents, bool keep_apart = true) {
     GenerateParams p = default_generate_params();
+    p.keep_apart = keep_apart;
     p.prompt = o.prompt;
     p.agents = agents;
     p.seconds = o.seconds;
@@ -140,6 +141,12 @@ void run_bench(const BenchOptions& o) {
     previous_n = n;
   }
   if (t2 > 0.0) std::printf("\nN = 2 takes %.3f s (target 0.6 s)\n", t2);
+  // Keeping people apart runs after the networks; its cost grows with the
+  // number of close pairs, so it is shown at the largest N.
+  const int most = std::min(10, generator->info().max_agents);
+  const double with_separation = time_of(45, 5, 10, most), without = time_of(45, 5, 10, most, false);
+  std::printf("N = %d: %.3f s, of which keeping people apart %.3f s (%.3f s with --no-keep-apart)\n", most,
+              with_separation, with_separation - without, without);
 
   // Many scenes in one pass (what `umf eval` and batch jobs do). With one
   // scene a low-resolution step multiplies matrices of 14 rows, too small for

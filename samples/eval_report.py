@@ -74,7 +74,8 @@ def model_label(report):
     for t in report["tables"]:
         for r in t["rows"]:
             if not r["label"].startswith("Ground Truth") and t["name"] != "groups":
-                return r["label"].split(",")[0]
+                # Physics rows end in ", one person" or ", two people"; labels may hold commas of their own.
+                return r["label"].removesuffix(", one person").removesuffix(", two people")
     return report.get("facts", {}).get("model", "model")
 
 

@@ -23,5 +23,5 @@ resume=()
 "$umf" train --data "$work/corpus" --work "$work/train" --out "$work/umf-default.umf" \
   --preset small --seed 1 --threads "${UMF_TRAIN_THREADS:-2}" \
   --vae-steps 2200 --vae-batch 32 --vae-lr 2e-4 \
-  --pflow-steps 1600 --sflow-steps 500 --flow-batch 64 --flow-lr 2e-4 \
+  --pflow-steps 3200 --sflow-steps 1600 --flow-batch 64 --flow-lr 2e-4 \
   --checkpoint-every 100 "${resume[@]}"

@@ -58,9 +58,12 @@ TEST(ModelBench, DISABLED_DefaultSmallStepTimes) {
   std::printf("S-Flow step, 16 tokens, batch 2 (cond+uncond): %.2f ms\n",
               median_ms([&] { m->sflow->denoiser->guided(z, t, ds, pair, 3.0, 0); }));
   std::printf("S-Flow context adapter, 1 previous agent: %.2f ms\n", median_ms([&] { m->sflow->context(prev); }));
-  std::printf("VAE decode, 300 frames, 1 person: %.2f ms\n", median_ms([&] { m->vae->decode(z, 300); }, 10));
+  // The longest motion the model holds (10 s: 200 frames at the default's 20 fps).
+  const int frames = c.max_frames;
+  std::printf("VAE decode, %d frames, 1 person: %.2f ms\n", frames, median_ms([&] { m->vae->decode(z, frames); }, 10));
   auto z2 = torch::randn({2, c.latent_tokens, c.latent_dim});
-  std::printf("VAE decode, 300 frames, 2 people batched: %.2f ms\n", median_ms([&] { m->vae->decode(z2, 300); }, 10));
+  std::printf("VAE decode, %d frames, 2 people batched: %.2f ms\n", frames,
+              median_ms([&] { m->vae->decode(z2, frames); }, 10));
   FlowSampleOptions o;
   o.steps = c.pflow_steps;
   o.guidance = c.guidance;

@@ -34,6 +34,25 @@ struct ModelFileTest : ::testing::Test {
     m.training = {{"steps", 0}};
     return m;
   }
+  // A model archive written by hand: the weights of `model`, metadata with
+  // `config` (any JSON) and the given file version.
+  std::string write_archive(UmfModel& model, const nlohmann::json& config, int64_t version, const std::string& name) const {
+    auto meta = metadata(test::tiny_config());
+    torch::serialize::OutputArchive archive;
+    model->save(archive);
+    archive.write("umf_format", c10::IValue(std::string("umf-model")));
+    archive.write("umf_version", c10::IValue(version));
+    archive.write("umf_metadata",
+                  c10::IValue(nlohmann::json({{"config", config},
+                                              {"normalization", {{"mean", meta.stats.mean}, {"std", meta.stats.std}}},
+                                              {"vocabulary", meta.vocabulary.to_json()},
+                                              {"fps", 30.0},
+                                              {"trained", false},
+                                              {"training", nlohmann::json::object()}})
+                                  .dump()));
+    archive.save_to(path(name));
+    return path(name);
+  }
   static void write_bytes(const std::string& p, const std::string& bytes) {
     std::ofstream(p, std::ios::binary) << bytes;
   }
@@ -149,22 +168,9 @@ TEST_F(ModelFileTest, BadFilesThrowDataErrorNamingPathAndProblem) {
   EXPECT_NE(not_umf.find("not a UMF model file"), std::string::npos) << not_umf;
 
   // Weights of one size, metadata claiming another.
-  torch::serialize::OutputArchive mixed;
-  model->save(mixed);
   auto bigger = c;
   bigger.flow_width = 64;
-  auto meta = metadata(bigger);
-  mixed.write("umf_format", c10::IValue(std::string("umf-model")));
-  mixed.write("umf_version", c10::IValue(int64_t{1}));
-  mixed.write("umf_metadata",
-              c10::IValue(nlohmann::json({{"config", bigger},
-                                          {"normalization", {{"mean", meta.stats.mean}, {"std", meta.stats.std}}},
-                                          {"vocabulary", meta.vocabulary.to_json()},
-                                          {"fps", 30.0},
-                                          {"trained", false},
-                                          {"training", nlohmann::json::object()}})
-                              .dump()));
-  mixed.save_to(path("mixed.umf"));
+  write_archive(model, bigger, 1, "mixed.umf");
   auto mismatch = error_of([&] { load_model(path("mixed.umf")); });
   EXPECT_NE(mismatch.find("weights do not match"), std::string::npos) << mismatch;
 
@@ -176,25 +182,9 @@ TEST_F(ModelFileTest, VersionOneFilesLoadWithEveryTextTokenInTheFlows) {
   auto c = test::tiny_config();
   c.flow_text_tokens = true;
   UmfModel model(c);
-  auto meta = metadata(c);
   nlohmann::json config = c;
   config.erase("flow_text_tokens");
-  auto write_version = [&](int64_t version, const std::string& name) {
-    torch::serialize::OutputArchive archive;
-    model->save(archive);
-    archive.write("umf_format", c10::IValue(std::string("umf-model")));
-    archive.write("umf_version", c10::IValue(version));
-    archive.write("umf_metadata",
-                  c10::IValue(nlohmann::json({{"config", config},
-                                              {"normalization", {{"mean", meta.stats.mean}, {"std", meta.stats.std}}},
-                                              {"vocabulary", meta.vocabulary.to_json()},
-                                              {"fps", 30.0},
-                                              {"trained", false},
-                                              {"training", nlohmann::json::object()}})
-                                  .dump()));
-    archive.save_to(path(name));
-    return path(name);
-  };
+  auto write_version = [&](int64_t version, const std::string& name) { return write_archive(model, config, version, name); };
   auto loaded = load_model(write_version(1, "v1.umf"));
   EXPECT_TRUE(loaded.metadata.config.flow_text_tokens);
   EXPECT_TRUE(torch::equal(loaded.model->pflow->denoiser->prefix_pos, model->pflow->denoiser->prefix_pos));

@@ -32,7 +32,7 @@ void add_model_commands(CLI::App& app) {
   });
 
   auto vae = std::make_shared<std::pair<std::string, VaeCheckOptions>>();
-  CLI::App* recon = model->add_subcommand("vae-check", "Measure the VAE's reconstruction of real clips in metres");
+  CLI::App* recon = model->add_subcommand("vae-check", "Measure the VAE's reconstruction of real clips in metres, and whether raised hands and jumps survive it");
   recon->add_option("model", vae->first, "Model file")->required();
   recon->add_option("--data", vae->second.data, "HumanML3D- or InterHuman-layout folder")->required();
   recon->add_option("--split", vae->second.split, "Split to read")->capture_default_str();
@@ -46,7 +46,11 @@ void add_model_commands(CLI::App& app) {
                           {"root_error_m", r.root_error_m},
                           {"bone_length_error_m", r.bone_length_error_m},
                           {"mean_pose_baseline_m", r.mean_pose_error_m},
-                          {"swapped_latent_error_m", r.swapped_latent_error_m}};
+                          {"swapped_latent_error_m", r.swapped_latent_error_m},
+                          {"raised_hand_clips", r.raised_hand_clips},
+                          {"raised_hand_kept", r.raised_hand_kept},
+                          {"pelvis_rise_clips", r.pelvis_rise_clips},
+                          {"pelvis_rise_kept", r.pelvis_rise_kept}};
     std::cout << out.dump(2) << "\n";
   });
 

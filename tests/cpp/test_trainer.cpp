@@ -1,6 +1,7 @@
 // Training and generation end to end on a tiny model and a tiny synthetic
 // corpus: exact resume, loss logs, the finished model file, the Generator's
 // outputs, determinism and its documented errors.
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
@@ -17,6 +18,8 @@
 #include "umf/model/model_file.h"
 #include "umf/model/motion_vae.h"
 #include "umf/model/trainer.h"
+#include "umf/model/vae_check.h"
+#include "umf/retarget/skeleton.h"
 
 using namespace umf;
 namespace fs = std::filesystem;
@@ -295,6 +298,57 @@ TEST_F(TrainerTest, InitFromTakesTheUnlistedStagesFromAModel) {
   bad = options("init_missing");
   bad.init_from = (root / "absent.umf").string();
   EXPECT_THROW(train_model(bad), DataError);
+}
+
+TEST_F(TrainerTest, VaeCheckCountsTheRaisedHandsAndJumpsOfRealClips) {
+  const UmfConfig config = load_model(model_path("straight")).metadata.config;
+  int all_hands = 0, all_jumps = 0;
+  for (const char* data_set : {"humanml3d", "interhuman"}) {
+    VaeCheckOptions o;
+    o.data = (root / "corpus" / data_set).string();
+    o.split = "all";
+    o.max_clips = 1000;
+    VaeCheckReport r = check_vae(model_path("straight"), o);
+
+    // The same criteria, counted here on the clips' own joint positions.
+    LoadOptions load;
+    load.split = "all";
+    load.fps = config.fps;
+    load.min_seconds = 1.0f;
+    load.max_seconds = static_cast<float>(config.max_frames) / config.fps;
+    auto clips = load_dataset(o.data, load);
+    int hands = 0, jumps = 0;
+    for (const auto& c : clips) {
+      const FloatArray& f = c.people[0];
+      const int64_t T = std::min<int64_t>(f.rows(), config.max_frames);
+      auto height = [&](int64_t t, int joint) { return f.data[t * f.row_size() + kPositionsOffset + 3 * joint + 1]; };
+      int left = 0, right = 0;
+      float highest = height(0, 0);
+      std::vector<float> start;
+      for (int64_t t = 0; t < T; ++t) {
+        left += height(t, kLeftWrist) > height(t, kLeftShoulder);
+        right += height(t, kRightWrist) > height(t, kRightShoulder);
+        highest = std::max(highest, height(t, 0));
+        if (t < 5) start.push_back(height(t, 0));
+      }
+      std::sort(start.begin(), start.end());
+      hands += std::max(left, right) > 0.15 * T;
+      jumps += highest - start[(start.size() - 1) / 2] > 0.10f;  // torch's median: the lower middle value
+    }
+    EXPECT_EQ(r.clips, static_cast<int>(clips.size())) << data_set;
+    EXPECT_EQ(r.raised_hand_clips, hands) << data_set;
+    EXPECT_EQ(r.pelvis_rise_clips, jumps) << data_set;
+    EXPECT_GE(r.raised_hand_kept, 0);
+    EXPECT_LE(r.raised_hand_kept, r.raised_hand_clips);
+    EXPECT_GE(r.pelvis_rise_kept, 0);
+    EXPECT_LE(r.pelvis_rise_kept, r.pelvis_rise_clips);
+    all_hands += hands;
+    all_jumps += jumps;
+  }
+  // This tiny corpus has raised hands (5 clips) but no jump above 10 cm, so
+  // only the hands are checked for being found at all.
+  std::printf("raised hands in %d clips, jumps in %d\n", all_hands, all_jumps);
+  EXPECT_GT(all_hands, 0) << "the corpus should hold raised hands to count";
 }
 
 TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {

@@ -79,6 +79,10 @@ UmfConfig UmfConfig::default_small() {
   c.fps = 20.0f;
   c.max_frames = 200;
   c.vae_frame_patch = 4;
+  // A lighter context-reconstruction term lets the reaction path dominate:
+  // with 1.0 each further person landed closer to the earlier ones
+  // (docs/RESULTS.md, "A lower lambda_recon places people better").
+  c.lambda_recon = 0.25;
   return c;
 }
 

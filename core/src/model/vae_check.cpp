@@ -1,5 +1,7 @@
 #include "umf/model/vae_check.h"
 
+#include <algorithm>
+
 #include <torch/torch.h>
 
 #include "umf/core/datasets.h"
@@ -16,6 +18,22 @@ torch::Tensor positions(const torch::Tensor& f) {
   return f.slice(2, kPositionsOffset, kPositionsOffset + 3 * kNumJoints).reshape({f.size(0), f.size(1), kNumJoints, 3});
 }
 double mean_distance(const torch::Tensor& a, const torch::Tensor& b) { return (a - b).norm(2, -1).mean().item<double>(); }
+
+constexpr double kRaisedHandShare = 0.15;  // of the frames
+constexpr double kPelvisRise = 0.10;       // metres above the start
+
+// pos: [1, T, 22, 3] -> the larger share of frames in which a wrist is above its shoulder
+double raised_hand_share(const torch::Tensor& pos) {
+  auto y = pos.select(3, 1)[0];  // [T, 22]
+  auto above = [&](int wrist, int shoulder) { return y.select(1, wrist).gt(y.select(1, shoulder)).to(torch::kFloat).mean().item<double>(); };
+  return std::max(above(kLeftWrist, kLeftShoulder), above(kRightWrist, kRightShoulder));
+}
+// pos: [1, T, 22, 3] -> highest pelvis height minus its median over the first 5 frames
+double pelvis_rise(const torch::Tensor& pos) {
+  auto y = pos.select(3, 1)[0].select(1, 0);  // [T]
+  auto start = y.slice(0, 0, std::min<int64_t>(5, y.size(0))).median();
+  return (y.max() - start).item<double>();
+}
 }  // namespace
 
 VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o) {
@@ -56,6 +74,14 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
       bone += (lp - lq).abs().mean().item<double>();
     }
     r.bone_length_error_m += bone / (kNumJoints - 1);
+    if (raised_hand_share(q) > kRaisedHandShare) {
+      ++r.raised_hand_clips;
+      r.raised_hand_kept += raised_hand_share(p) > kRaisedHandShare;
+    }
+    if (pelvis_rise(q) > kPelvisRise) {
+      ++r.pelvis_rise_clips;
+      r.pelvis_rise_kept += pelvis_rise(p) > kPelvisRise;
+    }
     // The neighbour's latent decoded at this clip's length: as good as the
     // clip's own latent means the decoder ignores z.
     auto other = previous_mu.defined() ? previous_mu : mu;

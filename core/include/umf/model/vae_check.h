@@ -23,6 +23,13 @@ struct VaeCheckReport {
   double mean_pose_error_m = 0.0;     // baseline: the data set's mean frame for every frame
   double swapped_latent_error_m = 0.0;// each clip decoded from another clip's latent
   double bone_length_error_m = 0.0;   // mean |decoded - true| bone length
+  // Gestures and jumps, by the prompt checks' criteria (samples/prompt_checks.py):
+  // clips where a wrist is above its shoulder in more than 15% of the frames, or
+  // the pelvis rises more than 10 cm above its start, and how many of their
+  // reconstructions still do. A VAE that drops them makes the flows unable to
+  // produce them, however well they are trained.
+  int raised_hand_clips = 0, raised_hand_kept = 0;
+  int pelvis_rise_clips = 0, pelvis_rise_kept = 0;
 };
 
 // Throws DataError for a bad model file or data folder, InvalidArgument when

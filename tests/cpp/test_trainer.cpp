@@ -94,6 +94,10 @@ TEST_F(TrainerTest, VaeLatentCarriesTheClip) {
   o.config.fps = 20.0f;  // 4 s windows: the clips' first second is much alike (a guard pose)
   o.config.max_frames = 80;
   o.config.latent_dim = 8;
+  const UmfConfig preset = UmfConfig::default_small();
+  o.config.lambda_velocity = preset.lambda_velocity;
+  o.config.lambda_foot = preset.lambda_foot;
+  o.config.lambda_bone = preset.lambda_bone;
   o.warmup_steps = 10;
   train_model(o);
   LoadedModel m = load_model(o.out);
@@ -118,8 +122,9 @@ TEST_F(TrainerTest, VaeLatentCarriesTheClip) {
   double swapped_err = (swapped - x).abs().mean().item<double>();
   std::printf("VAE reconstruction error: own latent %.3f, another clip's latent %.3f\n", own_err, swapped_err);
   // A decoder that ignores z gives a ratio of 1.00 (measured 0.999 before the
-  // geometric warm-up); this tiny model reaches about 0.87 in 300 steps.
-  EXPECT_LT(own_err, 0.93 * swapped_err);
+  // geometric warm-up). This tiny model reaches about 0.77 in 300 steps with
+  // the preset's geometric weights, 0.87 with weight 1.
+  EXPECT_LT(own_err, 0.85 * swapped_err);
 }
 
 TEST_F(TrainerTest, ResumeContinuesExactly) {

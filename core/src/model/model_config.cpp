@@ -83,6 +83,13 @@ UmfConfig UmfConfig::default_small() {
   // with 1.0 each further person landed closer to the earlier ones
   // (docs/RESULTS.md, "A lower lambda_recon places people better").
   c.lambda_recon = 0.25;
+  // The geometric terms are L1 in metres: at weight 1 their gradient on the
+  // normalised output outweighs the reconstruction's and the VAE settles on
+  // the mean pose (no raised hands, no jumps; docs/RESULTS.md, "Why gestures
+  // and jumps fail"). At 0.01 the VAE learns the poses.
+  c.lambda_velocity = 0.01;
+  c.lambda_foot = 0.01;
+  c.lambda_bone = 0.01;
   return c;
 }
 

@@ -74,6 +74,21 @@ double matmul_gflops() {
   return 2.0 * 1024.0 * 1024.0 * 1024.0 / median(times) / 1e9;
 }
 
+// Milliseconds of one denoiser input projection (width -> 3 width) over `rows`
+// rows: what a pyramid step's matrix products look like. Small products pay a
+// cost per call (reading and packing the weights) that rows do not share.
+double projection_ms(int64_t rows, int64_t width) {
+  torch::InferenceMode guard;
+  auto x = torch::randn({rows, width}), w = torch::randn({3 * width, width}), b = torch::randn({3 * width});
+  std::vector<double> times;
+  for (int i = 0; i < 400; ++i) {
+    auto t0 = Clock::now();
+    auto y = torch::linear(x, w, b);
+    times.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+  }
+  return median(times);
+}
+
 void run_bench(const BenchOptions& o) {
   torch::set_num_threads(o.threads);
   const std::string path = o.model.empty() ? default_model_path() : o.model;
@@ -103,7 +118,19 @@ void run_bench(const BenchOptions& o) {
   const double machine = matmul_gflops();
   std::printf("model %s, %.0f s of motion (%.0f frames), %d threads, median of %d runs\n", path.c_str(), o.seconds,
               frames, o.threads, o.repeats);
-  std::printf("machine: 1024 x 1024 matmul %.1f GFLOP/s\n\n", machine);
+  std::printf("machine: 1024 x 1024 matmul %.1f GFLOP/s\n", machine);
+  {
+    // Rows of one guided step: (prefix + latent tokens) x 2 for guidance.
+    const double text = config.flow_text_tokens ? 12.0 : 0.0;
+    const int64_t coarse = config.latent_tokens >> (2 * (config.pyramid_stages - 1));
+    const int64_t low_rows = 2 * (3 + static_cast<int64_t>(text) + coarse);
+    const int64_t full_rows = 2 * (3 + static_cast<int64_t>(text) + config.latent_tokens);
+    const double low_ms = projection_ms(low_rows, config.flow_width), full_ms = projection_ms(full_rows, config.flow_width);
+    std::printf("one %d -> %d projection: %ld rows (low resolution) %.3f ms, %ld rows (full) %.3f ms: "
+                "%.2fx the rows for %.2fx the time\n\n",
+                config.flow_width, 3 * config.flow_width, static_cast<long>(low_rows), low_ms,
+                static_cast<long>(full_rows), full_ms, static_cast<double>(full_rows) / low_rows, full_ms / low_ms);
+  }
   std::printf("Step budgets, N = 2 (Table 4 of the paper)\n");
   std::printf("  %-22s %10s %10s %10s %12s\n", "P-Flow low/high, S-Flow", "GFLOPs", "time (s)", "GFLOP/s", "vs 0/50/10");
   struct Budget {

@@ -52,10 +52,15 @@ double decode_flops(const UmfConfig& c, double frames, int agents) {
                    2.0 * n * c.vae_hidden * c.feature_dim * c.vae_frame_patch);
 }
 
+// Text tokens a flow step sees: a typical prompt has 12 with BOS/EOS; a
+// pooled-text model feeds none of them.
+int flow_text_tokens(const UmfConfig& c) { return c.flow_text_tokens ? 12 : 0; }
+// Latent tokens at the lowest pyramid resolution (each stage halves the grid side).
+int coarse_tokens(const UmfConfig& c) { return c.latent_tokens >> (2 * (c.pyramid_stages - 1)); }
+
 double budget_flops(const UmfConfig& c, int low, int high, int sflow, int agents, double frames) {
-  // A typical prompt has 12 tokens with BOS/EOS; a pooled-text model feeds none of them.
-  const double text = c.flow_text_tokens ? 12.0 : 0.0;
-  const double coarse = c.latent_tokens / std::pow(4.0, c.pyramid_stages - 1);
+  const double text = flow_text_tokens(c);
+  const double coarse = coarse_tokens(c);
   double f = low * denoiser_flops(c, c.pflow_layers, low > 0 ? coarse : c.latent_tokens, text) +
              high * denoiser_flops(c, c.pflow_layers, c.latent_tokens, text);
   f += (agents - 1) * sflow * denoiser_flops(c, c.sflow_layers, c.latent_tokens, text);
@@ -121,10 +126,8 @@ void run_bench(const BenchOptions& o) {
   std::printf("machine: 1024 x 1024 matmul %.1f GFLOP/s\n", machine);
   {
     // Rows of one guided step: (prefix + latent tokens) x 2 for guidance.
-    const double text = config.flow_text_tokens ? 12.0 : 0.0;
-    const int64_t coarse = config.latent_tokens >> (2 * (config.pyramid_stages - 1));
-    const int64_t low_rows = 2 * (3 + static_cast<int64_t>(text) + coarse);
-    const int64_t full_rows = 2 * (3 + static_cast<int64_t>(text) + config.latent_tokens);
+    const int64_t low_rows = 2 * (3 + flow_text_tokens(config) + coarse_tokens(config));
+    const int64_t full_rows = 2 * (3 + flow_text_tokens(config) + config.latent_tokens);
     const double low_ms = projection_ms(low_rows, config.flow_width), full_ms = projection_ms(full_rows, config.flow_width);
     std::printf("one %d -> %d projection: %ld rows (low resolution) %.3f ms, %ld rows (full) %.3f ms: "
                 "%.2fx the rows for %.2fx the time\n\n",

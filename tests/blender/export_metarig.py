@@ -22,55 +22,15 @@ import sys
 
 import addon_utils
 import bpy
-from mathutils import Matrix
 
-Z_UP_TO_Y_UP = Matrix(((1, 0, 0, 0), (0, 0, 1, 0), (0, -1, 0, 0), (0, 0, 0, 1)))
-
-
-def parents_first(bones):
-    order, seen = [], set()
-
-    def visit(bone):
-        if bone.name in seen:
-            return
-        if bone.parent is not None:
-            visit(bone.parent)
-        seen.add(bone.name)
-        order.append(bone)
-
-    for bone in bones:
-        visit(bone)
-    return order
-
-
-def rig_json(obj, metres_per_unit):
-    """Rest local transforms in the parent's frame, as umf::Rig stores them."""
-    bones = parents_first(obj.data.bones)
-    roots = [b for b in bones if b.parent is None]
-    world = {}
-    entries = []
-    # More than one root bone: the armature object becomes the single root.
-    if len(roots) > 1:
-        m = Z_UP_TO_Y_UP @ obj.matrix_world
-        world[None] = m
-        entries.append(transform_entry(obj.name, None, m, metres_per_unit))
-    for bone in bones:
-        m = Z_UP_TO_Y_UP @ obj.matrix_world @ bone.matrix_local
-        world[bone.name] = m
-        parent = bone.parent.name if bone.parent is not None else (obj.name if len(roots) > 1 else None)
-        parent_world = world[bone.parent.name] if bone.parent is not None else world.get(None)
-        local = m if parent_world is None else parent_world.inverted() @ m
-        entries.append(transform_entry(bone.name, parent, local, metres_per_unit))
-    return {"format": "umf-rig", "version": 1, "units": "metres", "up": "+Y", "source": obj.name, "bones": entries}
-
-
-def transform_entry(name, parent, local, metres_per_unit):
-    t = local.to_translation() * metres_per_unit
-    q = local.to_quaternion().normalized()
-    return {"name": name, "parent": parent, "translation": [t.x, t.y, t.z], "rotation": [q.w, q.x, q.y, q.z]}
+# The rig JSON is written by the add-on's own function, so the C++ tests read
+# exactly what the add-on sends the core.
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "blender_addon"))
+from umf_blender.retarget_ops import Z_UP_TO_Y_UP, armature_rig_json, parents_first  # noqa: E402
 
 
 def heads_and_tails(obj, metres_per_unit):
+    """Blender's own bone heads and tails, independent of the rig JSON."""
     out = {}
     for bone in obj.data.bones:
         head = Z_UP_TO_Y_UP @ obj.matrix_world @ bone.head_local
@@ -97,7 +57,7 @@ def main():
         raise RuntimeError("armature_human_metarig_add did not leave an armature selected")
     metres = bpy.context.scene.unit_settings.scale_length
 
-    write_json(os.path.join(out_dir, "metarig.json"), rig_json(metarig, metres))
+    write_json(os.path.join(out_dir, "metarig.json"), armature_rig_json(metarig))
     write_json(os.path.join(out_dir, "metarig_bones.json"), heads_and_tails(metarig, metres))
     print("metarig bones:", len(metarig.data.bones))
     for bone in parents_first(metarig.data.bones):
@@ -128,7 +88,7 @@ def main():
         generated = [o for o in bpy.context.scene.objects if o.type == "ARMATURE" and o is not metarig]
         if generated:
             rig = generated[0]
-            write_json(os.path.join(out_dir, "rigify_generated.json"), rig_json(rig, metres))
+            write_json(os.path.join(out_dir, "rigify_generated.json"), armature_rig_json(rig))
             deform = [b.name for b in rig.data.bones if b.name.startswith("DEF-")]
             print("generated rig:", rig.name, len(rig.data.bones), "bones; DEF bones:", " ".join(deform))
     except Exception as e:  # noqa: BLE001 - the metarig files above are what the tests need

@@ -6,7 +6,7 @@ named hand above the shoulder, kicking lifts the named foot, sitting lowers
 the pelvis, shaking hands brings two right hands together; people keep apart
 and stay on the ground.
 
-    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--json out.json] [--no-keep-apart]
+    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--json out.json] [--no-keep-apart] [--no-solve]
 
 Prints one line per prompt and check with the pass rate over seeds.
 """
@@ -117,6 +117,8 @@ def run(args):
                        "--seed", str(seed), "--out", str(out), "--model", args.model, "--quiet"]
                 if args.no_keep_apart:
                     cmd.append("--no-keep-apart")
+                if args.no_solve:
+                    cmd.append("--no-solve")
                 done = subprocess.run(cmd, capture_output=True, text=True)
                 if done.returncode != 0:
                     sys.exit(f"umf generate failed for '{prompt}': {done.stderr}")
@@ -146,6 +148,8 @@ def main():
     parser.add_argument("--json")
     parser.add_argument("--no-keep-apart", action="store_true",
                         help="check the model's own placement (no separation of overlapping people)")
+    parser.add_argument("--no-solve", action="store_true",
+                        help="check the decoder's own joints (no bone-length-true solve, feet not planted)")
     run(parser.parse_args())
 
 

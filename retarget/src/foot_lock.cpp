@@ -62,6 +62,12 @@ ChannelLock plan_channel(const std::vector<char>& planted, const JointMotion& fk
     glm::vec3 mean(0.0f);
     for (int t = first; t <= last; ++t) mean += fk.frames[t][joint];
     mean /= static_cast<float>(last - first + 1);
+    float spread = 0.0f;
+    for (int t = first; t <= last; ++t) {
+      const glm::vec3 d = fk.frames[t][joint] - mean;
+      spread = std::max(spread, std::hypot(d.x, d.z));
+    }
+    if (spread > options.max_plant_spread) continue;  // a glide, not a plant
     mean.y = std::max(mean.y, options.floor_height);
     for (int t = first; t <= last; ++t) {
       inside[t] = 1;
@@ -193,10 +199,11 @@ void lock_feet(RotationMotion& motion, const std::vector<std::array<float, 4>>& 
                           " root positions for " + std::to_string(frames) + " frames");
   if (options.blend_frames < 0 || options.merge_gap_frames < 0 || !std::isfinite(options.floor_height) ||
       !(options.soft_reach >= 0.0f && options.soft_reach < 0.5f) ||
-      !(options.contact_threshold > 0.0f && options.contact_threshold <= 1.0f))
+      !(options.contact_threshold > 0.0f && options.contact_threshold <= 1.0f) ||
+      !(options.max_plant_spread > 0.0f))
     throw InvalidArgument(
         "lock_feet: blend_frames and merge_gap_frames must be >= 0, floor_height finite, soft_reach in [0, 0.5), "
-        "contact_threshold in (0, 1]");
+        "contact_threshold in (0, 1], max_plant_spread > 0");
   const int rows = static_cast<int>(contacts.size());
   if (rows != 0 && rows != frames && rows != frames - 1)
     throw InvalidArgument("lock_feet: " + std::to_string(rows) + " contact rows for " + std::to_string(frames) +
@@ -216,11 +223,12 @@ void lock_feet(RotationMotion& motion, const std::vector<std::array<float, 4>>& 
   for (int c = 0; c < 4; ++c) {
     // A contact at row t holds the joint from frame t to frame t + 1.
     std::vector<char> planted(frames, 0);
-    for (size_t r = 0; r < table.size(); ++r)
+    for (size_t r = 0; r < table.size(); ++r) {
       if (table[r][c] >= options.contact_threshold) {
         planted[r] = 1;
         if (static_cast<int>(r) + 1 < frames) planted[r + 1] = 1;
       }
+    }
     locks[c] = plan_channel(planted, fk, kChannelJoint[c], options);
   }
 

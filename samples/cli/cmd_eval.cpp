@@ -83,6 +83,8 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--sflow-steps", e.sflow_steps, "S-Flow steps per further agent")->capture_default_str();
   cmd->add_option("--guidance", e.guidance, "Classifier-free guidance scale")->capture_default_str();
   cmd->add_flag("!--no-keep-apart", e.keep_apart, "Measure the model's own placement, without the generator's separation");
+  cmd->add_flag("!--no-solve", e.solve_skeleton,
+                "Measure the decoder's own joints, without the generator's bone-length-true solve and planted feet");
   cmd->add_option("--generation-batch", e.generation_batch, "Scenes per pass of the networks")->capture_default_str();
   cmd->add_option("--seed", e.seed, "Seed of captions, batches and noise")->capture_default_str();
   cmd->add_option("--threads", e.threads, "CPU threads (0: torch's default)")->capture_default_str();

@@ -84,6 +84,8 @@ void add_generate_command(CLI::App& app) {
   cmd->add_flag("--rk4", o->params.use_rk4, "Integrate with RK4 instead of Euler");
   cmd->add_flag("!--no-keep-apart", o->params.keep_apart,
                 "Keep the model's placement even where people overlap (default: shift them apart)");
+  cmd->add_flag("!--no-solve", o->params.solve_skeleton,
+                "Write the decoder's joints as they are (default: solved onto a bone-length-true skeleton, feet planted)");
   cmd->add_option("--threads", o->params.threads, "CPU threads (0: all cores)")->capture_default_str();
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   add_export_flags(cmd, o->export_options);

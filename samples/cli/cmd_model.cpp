@@ -50,7 +50,9 @@ void add_model_commands(CLI::App& app) {
                           {"raised_hand_clips", r.raised_hand_clips},
                           {"raised_hand_kept", r.raised_hand_kept},
                           {"pelvis_rise_clips", r.pelvis_rise_clips},
-                          {"pelvis_rise_kept", r.pelvis_rise_kept}};
+                          {"pelvis_rise_kept", r.pelvis_rise_kept},
+                          {"pelvis_rise_real_m", r.pelvis_rise_real_m},
+                          {"pelvis_rise_decoded_m", r.pelvis_rise_decoded_m}};
     std::cout << out.dump(2) << "\n";
   });
 

@@ -424,6 +424,34 @@ TEST(FootLock, PlantsAtTheRunMeanOnTheFloorAndLeavesOtherFramesAlone) {
     EXPECT_LT(glm::length(after.frames[t][kRightFoot] - before.frames[t][kRightFoot]), 1e-5f);
 }
 
+// A decoder that loses the steps marks the feet in contact while the whole
+// body glides. Pinning would drag each leg out straight; locking leaves such
+// feet alone, fast or slow, and still plants a real contact in the same clip.
+TEST(FootLock, LeavesGlidingFeetAlone) {
+  for (float speed : {1.0f, 0.5f}) {
+    RotationMotion m = corpus_clips()[0];
+    for (int t = 0; t < m.num_frames(); ++t) m.root_positions[t].z += speed * t / m.fps;
+    const JointMotion before = forward_kinematics(m);
+    const std::vector<std::array<float, 4>> contacts(m.num_frames(), std::array<float, 4>{1, 1, 1, 1});
+    lock_feet(m, contacts);
+    const JointMotion after = forward_kinematics(m);
+    double change = 0.0;
+    for (int t = 0; t < m.num_frames(); ++t)
+      for (int j = 0; j < kNumJoints; ++j) change = std::max(change, double(glm::length(after.frames[t][j] - before.frames[t][j])));
+    EXPECT_LT(change, 1e-5) << speed << " m/s over " << m.num_frames() / m.fps << " s";
+  }
+  // The same clip standing still with one short contact run: that run is planted.
+  RotationMotion still = corpus_clips()[0];
+  const glm::vec3 pelvis = still.root_positions[10];
+  for (int t = 10; t <= 20; ++t) still.root_positions[t] = pelvis + glm::vec3(0.0f, 0.0f, 0.004f * (t - 10));
+  std::vector<std::array<float, 4>> contacts(still.num_frames(), std::array<float, 4>{0, 0, 0, 0});
+  for (int t = 10; t < 20; ++t) contacts[t] = {1, 1, 0, 0};
+  lock_feet(still, contacts);
+  const JointMotion planted = forward_kinematics(still);
+  for (int t = 10; t <= 20; ++t)
+    EXPECT_LT(glm::length(planted.frames[t][kLeftFoot] - planted.frames[10][kLeftFoot]), 1e-4f) << t;
+}
+
 TEST(SolveAndLock, BadInputIsRefusedWithAMessage) {
   const auto& truth = corpus_clips()[0];
   JointMotion joints = forward_kinematics(truth);

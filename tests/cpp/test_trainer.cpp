@@ -19,6 +19,7 @@
 #include "umf/model/motion_vae.h"
 #include "umf/model/trainer.h"
 #include "umf/model/vae_check.h"
+#include "umf/retarget/kinematics.h"
 #include "umf/retarget/skeleton.h"
 
 using namespace umf;
@@ -215,6 +216,68 @@ TEST_F(TrainerTest, GeneratorRunsAlgorithmOneForAnyNumberOfAgents) {
   p.prompt = "a person zorbles";
   EXPECT_EQ(g->generate(p).unknown_words, std::vector<std::string>{"zorbles"});
   EXPECT_EQ(g->unknown_words("a person zorbles"), std::vector<std::string>{"zorbles"});
+}
+
+// The joints `generate` returns are a solve onto one skeleton per person:
+// each bone keeps the median length the decoder gave it in every frame, the
+// joints are the forward kinematics of the returned rotations, the pelvis
+// follows the decoder's, and planted feet slide less. (This tiny model's
+// bodies are too malformed for the limbs to match the decoder's joints;
+// test_solve checks that on real motion.)
+TEST_F(TrainerTest, GeneratorSolvesEveryPersonOntoABoneLengthTrueSkeleton) {
+  auto g = Generator::load(model_path("straight"));
+  GenerateParams p = default_generate_params();
+  p.prompt = "a person walks forward";
+  p.agents = 2;
+  p.seconds = 1.3f;
+  p.seed = 12;
+  p.pflow_low_steps = 4;
+  p.pflow_high_steps = 2;
+  p.sflow_steps = 3;
+  p.keep_apart = false;
+  Scene solved = g->generate(p);
+  p.solve_skeleton = false;
+  Scene raw = g->generate(p);
+  ASSERT_EQ(solved.agents.size(), 2u);
+
+  auto bone_length = [](const JointPositions& f, int j) { return glm::length(f[j] - f[smpl_parents()[j]]); };
+  // Horizontal travel of the foot joints over the frames the model marks in contact.
+  auto planted_slide = [](const AgentMotion& a) {
+    const int feet[4] = {kLeftAnkle, kLeftFoot, kRightAnkle, kRightFoot};
+    double slide = 0.0;
+    for (int t = 1; t < a.joints.num_frames(); ++t)
+      for (int k = 0; k < 4; ++k)
+        if (a.contacts[t][k] > 0.5f && a.contacts[t - 1][k] > 0.5f) {
+          glm::vec3 d = a.joints.frames[t][feet[k]] - a.joints.frames[t - 1][feet[k]];
+          slide += std::hypot(d.x, d.z);
+        }
+    return slide;
+  };
+  for (size_t a = 0; a < 2; ++a) {
+    const AgentMotion& s = solved.agents[a];
+    const AgentMotion& r = raw.agents[a];
+    const int T = s.joints.num_frames();
+    ASSERT_EQ(T, r.joints.num_frames());
+    const Skeleton skeleton = estimate_skeleton(r.joints);  // median bone lengths of the decoder's joints
+    double raw_drift = 0.0, solved_drift = 0.0, fk_error = 0.0, pelvis = 0.0;
+    for (int t = 0; t < T; ++t) {
+      for (int j = 1; j < kNumJoints; ++j) {
+        const double median = glm::length(skeleton.offsets[j]);
+        raw_drift = std::max(raw_drift, std::abs(bone_length(r.joints.frames[t], j) - median));
+        solved_drift = std::max(solved_drift, std::abs(bone_length(s.joints.frames[t], j) - median));
+      }
+      const JointPositions fk = forward_kinematics(skeleton, s.joints.frames[t][0], s.rotations[t]);
+      for (int j = 0; j < kNumJoints; ++j) fk_error = std::max(fk_error, double(glm::length(fk[j] - s.joints.frames[t][j])));
+      pelvis += glm::length(s.joints.frames[t][0] - r.joints.frames[t][0]) / T;
+    }
+    std::printf("agent %zu: bone length off the median %.4f -> %.6f m, planted slide %.3f -> %.3f m, pelvis %.4f m\n", a,
+                raw_drift, solved_drift, planted_slide(r), planted_slide(s), pelvis);
+    EXPECT_GT(raw_drift, 1e-3) << "the decoder's bones should stretch, or this test shows nothing";
+    EXPECT_LT(solved_drift, 1e-4) << a;
+    EXPECT_LT(fk_error, 1e-4) << a;
+    EXPECT_LT(pelvis, 0.02) << a;  // the solve's light smoothing only
+    EXPECT_LT(planted_slide(s), 0.5 * planted_slide(r)) << a;
+  }
 }
 
 TEST_F(TrainerTest, GeneratorBatchKeepsEachSceneAndABatchOfOneIsGenerate) {

@@ -39,6 +39,12 @@ struct GenerateParams {
   // Shift people apart where their trunks or legs overlap (agent_separation.h);
   // false returns the model's placement untouched.
   bool keep_apart = true;
+  // Solve every person onto a bone-length-true skeleton (its bone lengths
+  // estimated from the decoded joints), with feet planted where the model's
+  // contacts say so and light smoothing: the joints are then the forward
+  // kinematics of `rotations`, as every exporter would write them. false
+  // returns the decoder's joints, whose bones stretch and feet slide.
+  bool solve_skeleton = true;
   int threads = 0;            // torch intra-op threads; 0 keeps the current setting
   // Called with (fraction done in [0, 1], stage name). May be empty.
   std::function<void(float, const std::string&)> progress;

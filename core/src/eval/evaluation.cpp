@@ -91,6 +91,7 @@ class SceneMaker {
         p.sflow_steps = o_.sflow_steps;
         p.guidance = o_.guidance;
         p.keep_apart = o_.keep_apart;
+        p.solve_skeleton = o_.solve_skeleton;
         params.push_back(std::move(p));
       }
       for (auto& scene : g_.generate_batch(params)) {
@@ -484,7 +485,8 @@ EvalReport evaluate_model(const EvalOptions& o) {
                   {"replications", std::to_string(o.replications)},
                   {"budget", std::to_string(o.pflow_low_steps) + "/" + std::to_string(o.pflow_high_steps) + "/" +
                                  std::to_string(o.sflow_steps) + ", guidance " + std::to_string(o.guidance).substr(0, 4)},
-                  {"keep apart", o.keep_apart ? "yes" : "no"}};
+                  {"keep apart", o.keep_apart ? "yes" : "no"},
+                  {"solved onto a skeleton", o.solve_skeleton ? "yes" : "no"}};
   MetricTable physics{"physics", "Physical metrics (lower is better; real motion for reference)", kPhysicsColumns, {}};
   auto physics_rows = [&](const std::string& what, const SetResult& r) {
     std::vector<Interval> real, gen;

@@ -13,6 +13,8 @@
 #include "umf/model/latent_stats.h"
 #include "umf/model/model_file.h"
 #include "umf/retarget/agent_separation.h"
+#include "umf/retarget/foot_lock.h"
+#include "umf/retarget/kinematics.h"
 
 #ifndef UMF_DEFAULT_MODEL
 #define UMF_DEFAULT_MODEL "samples/models/umf-default.umf"
@@ -177,10 +179,22 @@ class ModelGenerator : public Generator {
         agent.contacts.push_back({row[0] > 0.5f ? 1.0f : 0.0f, row[1] > 0.5f ? 1.0f : 0.0f,
                                   row[2] > 0.5f ? 1.0f : 0.0f, row[3] > 0.5f ? 1.0f : 0.0f});
       }
+      if (q.solve_skeleton) solve_onto_skeleton(agent);
       scene.agents.push_back(std::move(agent));
     }
     if (q.keep_apart) separate_agents(scene);
     return scene;
+  }
+
+  // The exporters' solve (retarget/src/export.cpp), done once here so that the
+  // joints every consumer sees are the ones a BVH or FBX file will hold.
+  static void solve_onto_skeleton(AgentMotion& agent) {
+    SolveOptions solve;
+    solve.hints = agent.rotations;
+    RotationMotion motion = solve_rotations(agent.joints, estimate_skeleton(agent.joints), solve);
+    lock_feet(motion, agent.contacts);
+    agent.joints = forward_kinematics(motion);
+    agent.rotations = motion.rotations;
   }
 
   // Words the vocabulary lacks are replaced by a known base form when one

@@ -54,7 +54,6 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
 
   VaeCheckReport r;
   torch::Tensor previous_mu;
-  int64_t previous_T = 0;
   for (const auto& clip : clips) {
     const FloatArray& f = clip.people[0];
     const int64_t T = std::min<int64_t>(f.rows(), m.metadata.config.max_frames);
@@ -78,22 +77,27 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
       ++r.raised_hand_clips;
       r.raised_hand_kept += raised_hand_share(p) > kRaisedHandShare;
     }
-    if (pelvis_rise(q) > kPelvisRise) {
+    if (const double rise = pelvis_rise(q); rise > kPelvisRise) {
+      const double decoded_rise = pelvis_rise(p);
       ++r.pelvis_rise_clips;
-      r.pelvis_rise_kept += pelvis_rise(p) > kPelvisRise;
+      r.pelvis_rise_kept += decoded_rise > kPelvisRise;
+      r.pelvis_rise_real_m += rise;
+      r.pelvis_rise_decoded_m += decoded_rise;
     }
     // The neighbour's latent decoded at this clip's length: as good as the
     // clip's own latent means the decoder ignores z.
     auto other = previous_mu.defined() ? previous_mu : mu;
     r.swapped_latent_error_m += mean_distance(positions(norm.denormalize(m.model->vae->decode(other, T))), q);
     previous_mu = mu;
-    previous_T = T;
     ++r.clips;
   }
-  (void)previous_T;
   for (double* v : {&r.joint_error_m, &r.root_relative_error_m, &r.root_error_m, &r.mean_pose_error_m,
                     &r.swapped_latent_error_m, &r.bone_length_error_m})
     *v /= r.clips;
+  if (r.pelvis_rise_clips > 0) {
+    r.pelvis_rise_real_m /= r.pelvis_rise_clips;
+    r.pelvis_rise_decoded_m /= r.pelvis_rise_clips;
+  }
   return r;
 }
 

@@ -61,6 +61,7 @@ struct EvalOptions {
   int pflow_low_steps = 45, pflow_high_steps = 5, sflow_steps = 10;
   float guidance = 3.0f;
   bool keep_apart = true;         // the generator's separation of overlapping people
+  bool solve_skeleton = true;     // the generator's bone-length-true solve with planted feet
   int generation_batch = 32;      // scenes per pass of the networks
   uint64_t seed = 1;
   int threads = 0;                // torch threads; 0 keeps the current setting

@@ -30,6 +30,9 @@ struct VaeCheckReport {
   // produce them, however well they are trained.
   int raised_hand_clips = 0, raised_hand_kept = 0;
   int pelvis_rise_clips = 0, pelvis_rise_kept = 0;
+  // Mean rise of the jumping clips, real and reconstructed: shows a jump that is
+  // flattened but not lost.
+  double pelvis_rise_real_m = 0.0, pelvis_rise_decoded_m = 0.0;
 };
 
 // Throws DataError for a bad model file or data folder, InvalidArgument when

@@ -42,11 +42,17 @@ struct FootLockOptions {
   // Fraction of the leg's length over which the ankle eases into full
   // extension instead of snapping the knee straight; 0 for a hard limit.
   float soft_reach = 0.02f;
+  // A model can mark a foot in contact while the whole body glides (its
+  // decoder loses the steps). Pinning such a foot would drag the leg out
+  // straight, so a contact run whose joint strays farther than this from the
+  // run's mean (horizontally, metres) is left as it is. Real plants stay
+  // within it: the corpus's pivots and shuffles spread up to about 0.16 m.
+  float max_plant_spread = 0.3f;
   ContactThresholds detection;     // for contacts detected from the motion
 };
 
 // Plants each foot joint at the mean position of its contact run (raised to
-// the floor if below it). The knee keeps its bend plane; the ankle keeps its
+// the floor if below it); gliding contacts are skipped (see FootLockOptions). The knee keeps its bend plane; the ankle keeps its
 // orientation except for the turn that puts the foot joint on its target.
 // `contacts` has T or T - 1 rows (features give T - 1), or none: then they are
 // detected from the motion with options.detection. Targets out of the leg's

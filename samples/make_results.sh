@@ -7,8 +7,8 @@
 # printed by samples/eval_report.py from the JSON.
 #
 # Usage: samples/make_results.sh [PART ...]   PART: evaluator check table1 table4 table5 plots
-# (table1 also writes keep_apart, the same model with the generator's separation step)
 # (default: all). Every part is skipped when its report exists; delete it to redo.
+# (table1 also writes as_generated: the same model as `umf generate` returns it, solved and kept apart)
 # Sizes are set for one CPU core; UMF_EVAL_REPLICATIONS etc. below override them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -54,9 +54,9 @@ if want check && [ ! -f "$out/evaluator_check.txt" ]; then
 fi
 if want table1; then
   eval_run table1 "$model" "UMF default" --replications "$reps" --max-singles "$singles" --max-pairs "$pairs" \
-    --mm-prompts 20 --mm-samples 10 --no-keep-apart
-  # What `umf generate` returns: the same model with overlapping people shifted apart.
-  eval_run keep_apart "$model" "UMF default, kept apart" --sets pair,groups --replications "$reps" \
+    --mm-prompts 20 --mm-samples 10 --no-keep-apart --no-solve
+  # What `umf generate` returns: the same model solved onto a skeleton, overlapping people shifted apart.
+  eval_run as_generated "$model" "UMF default, as generated" --replications "$reps" --max-singles "$singles" \
     --max-pairs "$pairs" --mm-prompts 0
 fi
 if want table4; then
@@ -75,7 +75,7 @@ if want table5; then
   done
 fi
 if want plots; then
-  /usr/bin/python3 samples/eval_report.py plot-groups "$out/table1.json" "$out/keep_apart.json" --out docs/results_groups.png
+  /usr/bin/python3 samples/eval_report.py plot-groups "$out/table1.json" "$out/as_generated.json" --out docs/results_groups.png
   ablations=()
   for row in full shared_transformer noise_free_path no_context_adapter no_recon_loss; do
     [ -f "$out/table5_$row.json" ] && ablations+=("$out/table5_$row.json")

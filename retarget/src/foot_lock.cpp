@@ -249,4 +249,26 @@ void lock_feet(RotationMotion& motion, const std::vector<std::array<float, 4>>& 
         motion.rotations[t][j] = -motion.rotations[t][j];
 }
 
+void lift_above_floor(RotationMotion& motion, float floor_height, float ease_seconds) {
+  if (!std::isfinite(floor_height) || !(ease_seconds >= 0.0f) || !(motion.fps > 0.0f))
+    throw InvalidArgument("lift_above_floor: the floor must be finite, ease_seconds >= 0 and the motion's fps > 0");
+  const JointMotion fk = forward_kinematics(motion);
+  const int frames = fk.num_frames();
+  std::vector<float> depth(frames, 0.0f);
+  for (int t = 0; t < frames; ++t)
+    for (const auto& p : fk.frames[t]) depth[t] = std::max(depth[t], floor_height - p.y);
+  // A soft dilation: every frame takes the largest nearby depth, weighted down
+  // with distance, so the lift is at least the frame's own depth and ramps smoothly.
+  const int radius = static_cast<int>(std::lround(ease_seconds * motion.fps));
+  for (int t = 0; t < frames; ++t) {
+    float lift = 0.0f;
+    for (int d = -radius; d <= radius; ++d) {
+      const int s = t + d;
+      if (s < 0 || s >= frames || depth[s] <= 0.0f) continue;
+      lift = std::max(lift, depth[s] * smooth01(1.0f - static_cast<float>(std::abs(d)) / static_cast<float>(radius + 1)));
+    }
+    motion.root_positions[t].y += lift;
+  }
+}
+
 }  // namespace umf

@@ -452,6 +452,40 @@ TEST(FootLock, LeavesGlidingFeetAlone) {
     EXPECT_LT(glm::length(planted.frames[t][kLeftFoot] - planted.frames[10][kLeftFoot]), 1e-4f) << t;
 }
 
+// A dip below the floor is lifted out of it, eased in and out; the rest of
+// the clip and a clip on the floor are left as they are.
+TEST(FootLock, LiftAboveFloorRemovesADipSmoothly) {
+  RotationMotion m = corpus_clips()[0];
+  const RotationMotion untouched = m;
+  lift_above_floor(m);
+  for (int t = 0; t < m.num_frames(); ++t) EXPECT_EQ(m.root_positions[t], untouched.root_positions[t]) << t;
+
+  for (int t = 20; t <= 30; ++t) m.root_positions[t].y -= 0.05f + 0.002f * (t - 20);
+  const RotationMotion dipped = m;
+  lift_above_floor(m);
+  const JointMotion after = forward_kinematics(m);
+  float lowest = 1.0f, largest_step = 0.0f;
+  for (int t = 0; t < m.num_frames(); ++t) {
+    for (const auto& p : after.frames[t]) lowest = std::min(lowest, p.y);
+    if (t > 0) {
+      const float lift = m.root_positions[t].y - dipped.root_positions[t].y;
+      const float previous = m.root_positions[t - 1].y - dipped.root_positions[t - 1].y;
+      largest_step = std::max(largest_step, std::abs(lift - previous));
+    }
+  }
+  const int ease = static_cast<int>(std::lround(0.3f * m.fps));
+  std::printf("lowest joint after the lift %.5f m, largest step of the lift %.4f m, ease %d frames\n", lowest,
+              largest_step, ease);
+  EXPECT_GE(lowest, -1e-5f);
+  EXPECT_LT(largest_step, 0.025f);  // the dip itself is 0.05-0.07 m
+  for (int t = 0; t < m.num_frames(); ++t)
+    if (t < 20 - ease || t > 30 + ease) EXPECT_EQ(m.root_positions[t], dipped.root_positions[t]) << t;
+  RotationMotion bad = m;
+  EXPECT_THROW(lift_above_floor(bad, std::nanf("")), InvalidArgument);
+  bad.fps = 0.0f;
+  EXPECT_THROW(lift_above_floor(bad), InvalidArgument);
+}
+
 TEST(SolveAndLock, BadInputIsRefusedWithAMessage) {
   const auto& truth = corpus_clips()[0];
   JointMotion joints = forward_kinematics(truth);

@@ -221,7 +221,8 @@ TEST_F(TrainerTest, GeneratorRunsAlgorithmOneForAnyNumberOfAgents) {
 // The joints `generate` returns are a solve onto one skeleton per person:
 // each bone keeps the median length the decoder gave it in every frame, the
 // joints are the forward kinematics of the returned rotations, the pelvis
-// follows the decoder's, and planted feet slide less. (This tiny model's
+// follows the decoder's over the ground (it is only raised, out of the
+// floor), and planted feet slide less. (This tiny model's
 // bodies are too malformed for the limbs to match the decoder's joints;
 // test_solve checks that on real motion.)
 TEST_F(TrainerTest, GeneratorSolvesEveryPersonOntoABoneLengthTrueSkeleton) {
@@ -259,7 +260,7 @@ TEST_F(TrainerTest, GeneratorSolvesEveryPersonOntoABoneLengthTrueSkeleton) {
     const int T = s.joints.num_frames();
     ASSERT_EQ(T, r.joints.num_frames());
     const Skeleton skeleton = estimate_skeleton(r.joints);  // median bone lengths of the decoder's joints
-    double raw_drift = 0.0, solved_drift = 0.0, fk_error = 0.0, pelvis = 0.0;
+    double raw_drift = 0.0, solved_drift = 0.0, fk_error = 0.0, pelvis = 0.0, lowered = 0.0;
     for (int t = 0; t < T; ++t) {
       for (int j = 1; j < kNumJoints; ++j) {
         const double median = glm::length(skeleton.offsets[j]);
@@ -268,14 +269,18 @@ TEST_F(TrainerTest, GeneratorSolvesEveryPersonOntoABoneLengthTrueSkeleton) {
       }
       const JointPositions fk = forward_kinematics(skeleton, s.joints.frames[t][0], s.rotations[t]);
       for (int j = 0; j < kNumJoints; ++j) fk_error = std::max(fk_error, double(glm::length(fk[j] - s.joints.frames[t][j])));
-      pelvis += glm::length(s.joints.frames[t][0] - r.joints.frames[t][0]) / T;
+      const glm::vec3 d = s.joints.frames[t][0] - r.joints.frames[t][0];
+      pelvis += std::hypot(d.x, d.z) / T;
+      lowered = std::max(lowered, double(-d.y));
     }
-    std::printf("agent %zu: bone length off the median %.4f -> %.6f m, planted slide %.3f -> %.3f m, pelvis %.4f m\n", a,
-                raw_drift, solved_drift, planted_slide(r), planted_slide(s), pelvis);
+    std::printf("agent %zu: bone length off the median %.4f -> %.6f m, planted slide %.3f -> %.3f m, pelvis %.4f m "
+                "over the ground, lowered by at most %.4f m\n", a, raw_drift, solved_drift, planted_slide(r), planted_slide(s),
+                pelvis, lowered);
     EXPECT_GT(raw_drift, 1e-3) << "the decoder's bones should stretch, or this test shows nothing";
     EXPECT_LT(solved_drift, 1e-4) << a;
     EXPECT_LT(fk_error, 1e-4) << a;
     EXPECT_LT(pelvis, 0.02) << a;  // the solve's light smoothing only
+    EXPECT_LT(lowered, 0.02) << a;
     EXPECT_LT(planted_slide(s), 0.5 * planted_slide(r)) << a;
   }
 }

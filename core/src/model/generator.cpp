@@ -21,6 +21,10 @@
 #endif
 
 namespace umf {
+
+// Standard deviation, in frames, of the solve's zero-phase smoothing of generated motion.
+constexpr float kGeneratedMotionSmoothing = 1.0f;
+
 namespace {
 
 class ModelGenerator : public Generator {
@@ -187,11 +191,16 @@ class ModelGenerator : public Generator {
   }
 
   // The exporters' solve (retarget/src/export.cpp), done once here so that the
-  // joints every consumer sees are the ones a BVH or FBX file will hold.
+  // joints every consumer sees are the ones a BVH or FBX file will hold. The
+  // decoder's joints jitter from frame to frame, so the smoothing is stronger
+  // than the exporters' 0.5 frames: with the default model, 1 frame halves the
+  // jerk and raises R-top3 (docs/RESULTS.md).
   static void solve_onto_skeleton(AgentMotion& agent) {
     SolveOptions solve;
     solve.hints = agent.rotations;
+    solve.smoothing = kGeneratedMotionSmoothing;
     RotationMotion motion = solve_rotations(agent.joints, estimate_skeleton(agent.joints), solve);
+    lift_above_floor(motion);
     lock_feet(motion, agent.contacts);
     agent.joints = forward_kinematics(motion);
     agent.rotations = motion.rotations;

@@ -62,4 +62,13 @@ struct FootLockOptions {
 void lock_feet(RotationMotion& motion, const std::vector<std::array<float, 4>>& contacts,
                const FootLockOptions& options = {});
 
+// Raises the root wherever a joint is below the floor (Y up), by the depth of
+// the deepest joint eased in and out over `ease_seconds` on either side, so
+// that no joint stays below the floor and nothing pops. A skeleton of median
+// bone lengths solved onto a model's joints can have longer legs than the
+// model gave it in some frames; this keeps those feet out of the floor.
+// Frames farther than ease_seconds from any such frame are unchanged. Throws
+// InvalidArgument for a non-finite floor, a negative ease or fps <= 0.
+void lift_above_floor(RotationMotion& motion, float floor_height = 0.0f, float ease_seconds = 0.3f);
+
 }  // namespace umf

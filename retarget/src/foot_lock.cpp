@@ -200,10 +200,10 @@ void lock_feet(RotationMotion& motion, const std::vector<std::array<float, 4>>& 
   if (options.blend_frames < 0 || options.merge_gap_frames < 0 || !std::isfinite(options.floor_height) ||
       !(options.soft_reach >= 0.0f && options.soft_reach < 0.5f) ||
       !(options.contact_threshold > 0.0f && options.contact_threshold <= 1.0f) ||
-      !(options.max_plant_spread > 0.0f))
+      !(options.max_plant_spread > 0.0f) || !(options.max_plant_height_margin >= 0.0f))
     throw InvalidArgument(
         "lock_feet: blend_frames and merge_gap_frames must be >= 0, floor_height finite, soft_reach in [0, 0.5), "
-        "contact_threshold in (0, 1], max_plant_spread > 0");
+        "contact_threshold in (0, 1], max_plant_spread > 0, max_plant_height_margin >= 0");
   const int rows = static_cast<int>(contacts.size());
   if (rows != 0 && rows != frames && rows != frames - 1)
     throw InvalidArgument("lock_feet: " + std::to_string(rows) + " contact rows for " + std::to_string(frames) +
@@ -223,8 +223,11 @@ void lock_feet(RotationMotion& motion, const std::vector<std::array<float, 4>>& 
   for (int c = 0; c < 4; ++c) {
     // A contact at row t holds the joint from frame t to frame t + 1.
     std::vector<char> planted(frames, 0);
+    const int joint = kChannelJoint[c];
+    const float highest = options.floor_height + options.max_plant_height_margin +
+                          (joint == kLeftAnkle || joint == kRightAnkle ? options.detection.ankle_height : options.detection.foot_height);
     for (size_t r = 0; r < table.size(); ++r) {
-      if (table[r][c] >= options.contact_threshold) {
+      if (table[r][c] >= options.contact_threshold && fk.frames[r][joint].y <= highest) {
         planted[r] = 1;
         if (static_cast<int>(r) + 1 < frames) planted[r + 1] = 1;
       }

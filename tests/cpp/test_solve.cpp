@@ -425,9 +425,10 @@ TEST(FootLock, PlantsAtTheRunMeanOnTheFloorAndLeavesOtherFramesAlone) {
 }
 
 // A decoder that loses the steps marks the feet in contact while the whole
-// body glides. Pinning would drag each leg out straight; locking leaves such
-// feet alone, fast or slow, and still plants a real contact in the same clip.
-TEST(FootLock, LeavesGlidingFeetAlone) {
+// body glides, or while a foot is in the air. Pinning would drag the leg out
+// straight or undo the kick; locking leaves such feet alone, and still plants
+// a real contact in the same clip.
+TEST(FootLock, LeavesGlidingAndRaisedFeetAlone) {
   for (float speed : {1.0f, 0.5f}) {
     RotationMotion m = corpus_clips()[0];
     for (int t = 0; t < m.num_frames(); ++t) m.root_positions[t].z += speed * t / m.fps;
@@ -440,6 +441,16 @@ TEST(FootLock, LeavesGlidingFeetAlone) {
       for (int j = 0; j < kNumJoints; ++j) change = std::max(change, double(glm::length(after.frames[t][j] - before.frames[t][j])));
     EXPECT_LT(change, 1e-5) << speed << " m/s over " << m.num_frames() / m.fps << " s";
   }
+  RotationMotion airborne = corpus_clips()[0];
+  for (int t = 10; t <= 20; ++t) airborne.root_positions[t].y += 0.3f;
+  const JointMotion up = forward_kinematics(airborne);
+  std::vector<std::array<float, 4>> in_the_air(airborne.num_frames(), std::array<float, 4>{0, 0, 0, 0});
+  for (int t = 12; t < 18; ++t) in_the_air[t] = {1, 1, 1, 1};
+  lock_feet(airborne, in_the_air);
+  const JointMotion still_up = forward_kinematics(airborne);
+  for (int t = 0; t < airborne.num_frames(); ++t)
+    for (int j = 0; j < kNumJoints; ++j) EXPECT_LT(glm::length(still_up.frames[t][j] - up.frames[t][j]), 1e-5f) << t;
+
   // The same clip standing still with one short contact run: that run is planted.
   RotationMotion still = corpus_clips()[0];
   const glm::vec3 pelvis = still.root_positions[10];

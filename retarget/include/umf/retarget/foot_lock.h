@@ -48,6 +48,10 @@ struct FootLockOptions {
   // run's mean (horizontally, metres) is left as it is. Real plants stay
   // within it: the corpus's pivots and shuffles spread up to about 0.16 m.
   float max_plant_spread = 0.3f;
+  // Nor is a contact row whose joint is higher above the floor than the
+  // contact rule's limit (detection.ankle_height or foot_height) plus this
+  // margin: a model that marks a kicking foot as planted would lose the kick.
+  float max_plant_height_margin = 0.03f;
   ContactThresholds detection;     // for contacts detected from the motion
 };
 

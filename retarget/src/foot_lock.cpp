@@ -232,7 +232,7 @@ void lock_feet(RotationMotion& motion, const std::vector<std::array<float, 4>>& 
         if (static_cast<int>(r) + 1 < frames) planted[r + 1] = 1;
       }
     }
-    locks[c] = plan_channel(planted, fk, kChannelJoint[c], options);
+    locks[c] = plan_channel(planted, fk, joint, options);
   }
 
   for (int t = 0; t < frames; ++t) {

@@ -56,7 +56,8 @@ struct FootLockOptions {
 };
 
 // Plants each foot joint at the mean position of its contact run (raised to
-// the floor if below it); gliding contacts are skipped (see FootLockOptions). The knee keeps its bend plane; the ankle keeps its
+// the floor if below it); gliding or raised contacts are skipped (see
+// FootLockOptions). The knee keeps its bend plane; the ankle keeps its
 // orientation except for the turn that puts the foot joint on its target.
 // `contacts` has T or T - 1 rows (features give T - 1), or none: then they are
 // detected from the motion with options.detection. Targets out of the leg's

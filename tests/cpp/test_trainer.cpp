@@ -27,6 +27,20 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// A walking prompt on the tiny model with a small budget: 4 low- and 2
+// full-resolution P-Flow steps, 3 S-Flow steps per further person.
+GenerateParams short_walk(int agents, float seconds, uint64_t seed) {
+  GenerateParams p = default_generate_params();
+  p.prompt = "a person walks forward";
+  p.agents = agents;
+  p.seconds = seconds;
+  p.seed = seed;
+  p.pflow_low_steps = 4;
+  p.pflow_high_steps = 2;
+  p.sflow_steps = 3;
+  return p;
+}
+
 struct TrainerTest : ::testing::Test {
   static fs::path root;
   static TrainSummary straight_summary;
@@ -184,14 +198,7 @@ TEST_F(TrainerTest, GeneratorRunsAlgorithmOneForAnyNumberOfAgents) {
   EXPECT_EQ(info.fps, 30.0f);
   EXPECT_NEAR(info.max_seconds, 40.0f / 30.0f, 1e-5f);
 
-  GenerateParams p = default_generate_params();
-  p.prompt = "a person walks forward";
-  p.agents = 3;
-  p.seconds = 1.0f;
-  p.seed = 5;
-  p.pflow_low_steps = 4;
-  p.pflow_high_steps = 2;
-  p.sflow_steps = 3;
+  GenerateParams p = short_walk(3, 1.0f, 5);
   std::vector<float> fractions;
   p.progress = [&](float f, const std::string&) { fractions.push_back(f); };
   Scene s = g->generate(p);
@@ -227,14 +234,7 @@ TEST_F(TrainerTest, GeneratorRunsAlgorithmOneForAnyNumberOfAgents) {
 // the solve and the foot lock on real motion.
 TEST_F(TrainerTest, GeneratorSolvesEveryPersonOntoABoneLengthTrueSkeleton) {
   auto g = Generator::load(model_path("straight"));
-  GenerateParams p = default_generate_params();
-  p.prompt = "a person walks forward";
-  p.agents = 2;
-  p.seconds = 1.3f;
-  p.seed = 12;
-  p.pflow_low_steps = 4;
-  p.pflow_high_steps = 2;
-  p.sflow_steps = 3;
+  GenerateParams p = short_walk(2, 1.3f, 12);
   p.keep_apart = false;
   Scene solved = g->generate(p);
   p.solve_skeleton = false;
@@ -273,14 +273,7 @@ TEST_F(TrainerTest, GeneratorSolvesEveryPersonOntoABoneLengthTrueSkeleton) {
 
 TEST_F(TrainerTest, GeneratorBatchKeepsEachSceneAndABatchOfOneIsGenerate) {
   auto g = Generator::load(model_path("straight"));
-  GenerateParams p = default_generate_params();
-  p.prompt = "a person walks forward";
-  p.agents = 2;
-  p.seconds = 1.0f;
-  p.seed = 9;
-  p.pflow_low_steps = 3;
-  p.pflow_high_steps = 2;
-  p.sflow_steps = 2;
+  GenerateParams p = short_walk(2, 1.0f, 9);
   Scene alone = g->generate(p);
   Scene batched = g->generate_batch({p}).front();
   for (int a = 0; a < 2; ++a)

@@ -110,6 +110,9 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--init-from", t.init_from,
                   "A finished model whose weights, normalisation and vocabulary seed the run; stages not in "
                   "--stages are taken from it");
+  cmd->add_flag("--warm-start", t.warm_start,
+                "With --init-from: the stages in --stages start from its weights too (train further or "
+                "fine-tune) instead of a random initialisation");
   cmd->add_flag("--resume", t.resume, "Continue the checkpoint in --work exactly where it stopped");
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   cmd->callback([o]() { run_train(*o); });

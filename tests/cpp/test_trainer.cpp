@@ -352,6 +352,53 @@ TEST_F(TrainerTest, InitFromTakesTheUnlistedStagesFromAModel) {
   EXPECT_THROW(train_model(bad), DataError);
 }
 
+// --warm-start: a listed stage begins at the given model's weights (a fresh
+// optimizer moves them by about the learning rate per step).
+TEST_F(TrainerTest, WarmStartTrainsAStageOnFromTheModelsWeights) {
+  auto largest_difference = [](torch::nn::Module& a, torch::nn::Module& b) {
+    auto pb = b.named_parameters();
+    double worst = 0.0;
+    for (auto& p : a.named_parameters())
+      worst = std::max(worst, (p.value() - pb[p.key()]).abs().max().item<double>());
+    return worst;
+  };
+  TrainOptions vae_stage = options("vae_stage");
+  vae_stage.stages = {"vae"};
+  ASSERT_TRUE(train_model(vae_stage).finished);
+  LoadedModel base = load_model(vae_stage.out);
+  auto vae_only = [&](const std::string& name, bool warm) {
+    TrainOptions o = options(name);
+    o.init_from = vae_stage.out;
+    o.warm_start = warm;
+    o.seed = 7;  // another initialisation than the base model's
+    o.stages = {"vae"};
+    o.vae_steps = 2;
+    o.vae_lr = 1e-9;
+    EXPECT_TRUE(train_model(o).finished);
+    return load_model(o.out);
+  };
+  LoadedModel warm = vae_only("warm", true);
+  LoadedModel cold = vae_only("cold", false);
+  EXPECT_LT(largest_difference(*warm.model->vae, *base.model->vae), 1e-6);
+  EXPECT_GT(largest_difference(*cold.model->vae, *base.model->vae), 1e-2);
+  EXPECT_EQ(warm.metadata.training["completed"], std::vector<std::string>{"vae"});
+  EXPECT_EQ(warm.metadata.training["warm_start"], true);
+
+  TrainOptions bad = options("warm_alone");
+  bad.warm_start = true;  // nothing to start from
+  EXPECT_THROW(train_model(bad), InvalidArgument);
+  bad = options("warm_missing");
+  bad.init_from = model_path("warm");
+  bad.warm_start = true;
+  bad.stages = {"pflow", "sflow"};  // that model has no flows to start from
+  try {
+    train_model(bad);
+    ADD_FAILURE() << "no error";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("no trained pflow"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(TrainerTest, VaeCheckCountsTheRaisedHandsAndJumpsOfRealClips) {
   const UmfConfig config = load_model(model_path("straight")).metadata.config;
   int all_hands = 0, all_jumps = 0;

@@ -304,34 +304,51 @@ void copy_module_weights(torch::nn::Module& to, const torch::nn::Module& from, c
   for (auto& b : to.named_buffers()) copy(b.key(), b.value(), source_buffers.find(b.key()));
 }
 
-// Takes every stage not being trained from a finished model (--init-from).
+void copy_stage_weights(const std::string& stage, const LoadedModel& init, UmfModel& model) {
+  if (stage == "vae") copy_module_weights(*model->vae, *init.model->vae, "VAE");
+  if (stage == "pflow") {
+    copy_module_weights(*model->text, *init.model->text, "text encoder");
+    copy_module_weights(*model->pflow, *init.model->pflow, "P-Flow");
+  }
+  if (stage == "sflow") copy_module_weights(*model->sflow, *init.model->sflow, "S-Flow");
+}
+
+// Takes every stage not being trained from a finished model (--init-from),
+// and with --warm-start the starting weights of the listed ones too.
 // Later stages are trained on what earlier ones give (the VAE's latents,
 // P-Flow's text encoder), so only stages after every retrained one may be
-// retrained: copying S-Flow while P-Flow retrains is refused.
+// retrained: copying S-Flow while P-Flow retrains is refused (a later stage
+// the source lacks is simply not trained).
 void initialise_from_model(const TrainOptions& o, const LoadedModel& init, RunState& state, UmfModel& model) {
   auto listed = [&](const std::string& s) { return std::find(o.stages.begin(), o.stages.end(), s) != o.stages.end(); };
   std::vector<std::string> source_done;
   if (init.metadata.training.contains("completed")) source_done = init.metadata.training["completed"].get<std::vector<std::string>>();
   bool retrained_before = false;
-  for (const auto& stage : kStageOrder) {
+  size_t last_listed = 0;
+  for (size_t i = 0; i < kStageOrder.size(); ++i)
+    if (listed(kStageOrder[i])) last_listed = i;
+  for (size_t i = 0; i < kStageOrder.size(); ++i) {
+    const std::string& stage = kStageOrder[i];
+    const bool in_source = std::find(source_done.begin(), source_done.end(), stage) != source_done.end();
     if (listed(stage)) {
       retrained_before = true;
+      if (!o.warm_start) continue;
+      if (!in_source)
+        throw InvalidArgument("--warm-start: " + o.init_from + " has no trained " + stage + " stage to start from");
+      copy_stage_weights(stage, init, model);
       continue;
     }
+    if (i > last_listed && !in_source) continue;  // the run ends before it, and there is nothing to carry over
     if (retrained_before)
       throw InvalidArgument("--init-from: the " + stage + " stage depends on a stage this run retrains; list it in --stages too");
-    if (std::find(source_done.begin(), source_done.end(), stage) == source_done.end())
+    if (!in_source)
       throw InvalidArgument("--init-from: " + o.init_from + " has no trained " + stage + " stage to take");
-    if (stage == "vae") copy_module_weights(*model->vae, *init.model->vae, "VAE");
-    if (stage == "pflow") {
-      copy_module_weights(*model->text, *init.model->text, "text encoder");
-      copy_module_weights(*model->pflow, *init.model->pflow, "P-Flow");
-    }
-    if (stage == "sflow") copy_module_weights(*model->sflow, *init.model->sflow, "S-Flow");
+    copy_stage_weights(stage, init, model);
     state.completed.push_back(stage);
     if (init.metadata.training.contains(stage)) state.metadata.training[stage] = init.metadata.training[stage];
   }
   state.metadata.training["init_from"] = o.init_from;
+  if (o.warm_start) state.metadata.training["warm_start"] = true;
   // The copied flows were trained on the source's latent statistics.
   if (!listed("vae") && init.metadata.training.contains("latents"))
     state.latents = LatentStats::from_json(init.metadata.training["latents"]);
@@ -445,6 +462,7 @@ TrainSummary train_model(const TrainOptions& o) {
   if (fs::exists(checkpoint) && !o.resume)
     throw InvalidArgument(checkpoint + " exists: pass --resume to continue it, or choose another work folder");
   if (o.resume && !fs::exists(checkpoint)) throw InvalidArgument(checkpoint + " does not exist: nothing to resume");
+  if (o.warm_start && o.init_from.empty()) throw InvalidArgument("--warm-start needs --init-from: the model to start from");
   if (o.threads > 0) torch::set_num_threads(o.threads);
 
   RunState state;
@@ -492,6 +510,9 @@ TrainSummary train_model(const TrainOptions& o) {
     if (std::find(o.stages.begin(), o.stages.end(), stage) == o.stages.end() || is_done(stage)) continue;
     const int total = stage == "vae" ? o.vae_steps : stage == "pflow" ? o.pflow_steps : o.sflow_steps;
     const double base_lr = stage == "vae" ? o.vae_lr : o.flow_lr;
+    // The geometric warm-up protects a random decoder from collapsing; a
+    // warm-started one already reads z, so it gets the full weights at once.
+    const auto vae_warmup = o.warm_start ? std::pair{-1.0, 0.0} : o.vae_geometric_warmup;
     std::vector<torch::Tensor> params;
     if (stage == "vae") {
       params = model->vae->parameters();
@@ -557,7 +578,7 @@ TrainSummary train_model(const TrainOptions& o) {
       if (stage == "vae") {
         auto [x, valid] = vae_batch(corpus, o.vae_batch, o.min_frames, config.max_frames, rng);
         auto out = model->vae->forward(x, valid, gen);
-        auto l = vae_loss(out, x, valid, norm, geometric_warmup(config, step, total, o.vae_geometric_warmup));
+        auto l = vae_loss(out, x, valid, norm, geometric_warmup(config, step, total, vae_warmup));
         loss = l.total;
         values = {l.total.item<double>(),        l.reconstruction.item<double>(), l.kl.item<double>(),
                   l.velocity.item<double>(),     l.foot_contact.item<double>(),   l.bone_length.item<double>()};

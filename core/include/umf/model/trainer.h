@@ -54,6 +54,10 @@ struct TrainOptions {
   // (the ablations of the paper's Table 5 share one VAE this way). The
   // configuration may change only in parts that the listed stages rebuild.
   std::string init_from;
+  // With init_from: the listed stages also start from its weights (with a
+  // fresh optimizer and schedule) instead of a random initialisation, to
+  // train a finished stage further or fine-tune it on other data.
+  bool warm_start = false;
   uint64_t seed = 1;
   int threads = 2;
   int max_clips = -1;        // per data set, for quick runs

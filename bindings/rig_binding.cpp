@@ -13,7 +13,6 @@
 #include "umf/error.h"
 #include "umf/retarget/bone_map.h"
 #include "umf/retarget/export.h"
-#include "umf/retarget/foot_lock.h"
 #include "umf/retarget/retarget.h"
 #include "umf/retarget/rig_io.h"
 
@@ -58,12 +57,11 @@ std::vector<RigAnimation> animations_on_rig(const Scene& scene, const Rig& rig, 
                                             bool feet, float smoothing) {
   validate_scene(scene, "scene");
   std::vector<RigAnimation> out;
+  ExportOptions solve;
+  solve.lock_feet = feet;
+  solve.smoothing = smoothing;
   for (const auto& agent : scene.agents) {
-    SolveOptions solve;
-    solve.hints = agent.rotations;
-    solve.smoothing = smoothing;
-    RotationMotion motion = solve_rotations(agent.joints, estimate_skeleton(agent.joints), solve);
-    if (feet) lock_feet(motion, agent.contacts);
+    RotationMotion motion = export_motion(agent, solve);
     RetargetOptions r;
     r.in_place = in_place;
     r.name = agent.name;
@@ -196,7 +194,8 @@ void bind_rig(py::module_& m) {
         "Per agent a dict: name, fps, bone_names, parents, rest_translations [B,3], rest_rotations [B,4] (w,x,y,z),\n"
         "root_translations [T,3], rotations [T,B,4] (w,x,y,z; local, rest included). rig: None (SMPL-22), a rig\n"
         "file path or a rig JSON dict; bone_map: 'auto', a preset, a .json map file or a dict. Y up, metres.\n"
-        "smoothing: the rotation solver's zero-phase Gaussian in frames (0: none).",
+        "smoothing: the rotation solver's zero-phase Gaussian in frames (0: none). Agents whose rotations already\n"
+        "reproduce their joints (generated scenes) are taken as they are; smoothing and lock_feet then do nothing.",
         py::arg("scene"), py::arg("rig") = py::none(), py::arg("bone_map") = "auto",
         py::arg("in_place") = false, py::arg("lock_feet") = true, py::arg("smoothing") = 0.5f);
   m.def("export_scene", &export_scene_py,

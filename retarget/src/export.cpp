@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <optional>
 
 #include "umf/error.h"
 #include "umf/retarget/bone_map.h"
@@ -36,7 +37,42 @@ std::string file_part(const std::string& name) {
   for (char c : name) out += std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' ? c : '_';
   return out.empty() ? "agent" : out;
 }
+
+// The largest distance, over all frames, at which an agent's own rotations
+// may miss its joints and still be taken as they are (JSON rounding is far below).
+constexpr float kGivenRotationsTolerance = 1e-3f;  // metres
+
+// An agent whose rotations already reproduce its joints on one fixed
+// skeleton, as `umf generate` writes them after its solve: its motion as it
+// is. Solving it again would smooth it and lock its feet a second time.
+std::optional<RotationMotion> motion_as_given(const AgentMotion& agent) {
+  const auto& frames = agent.joints.frames;
+  if (frames.empty() || agent.rotations.size() != frames.size()) return std::nullopt;
+  RotationMotion m;
+  m.fps = agent.joints.fps;
+  m.skeleton = estimate_skeleton(agent.joints);
+  m.rotations = agent.rotations;
+  m.root_positions.reserve(frames.size());
+  for (size_t t = 0; t < frames.size(); ++t) {
+    JointPositions fk = forward_kinematics(m.skeleton, frames[t][0], agent.rotations[t]);
+    for (int j = 0; j < kNumJoints; ++j)
+      if (glm::distance(fk[j], frames[t][j]) > kGivenRotationsTolerance) return std::nullopt;
+    m.root_positions.push_back(frames[t][0]);
+  }
+  return m;
+}
+
 }  // namespace
+
+RotationMotion export_motion(const AgentMotion& agent, const ExportOptions& o) {
+  if (auto given = motion_as_given(agent)) return *given;
+  SolveOptions solve;
+  solve.hints = agent.rotations;
+  solve.smoothing = o.smoothing;
+  RotationMotion motion = solve_rotations(agent.joints, estimate_skeleton(agent.joints), solve);
+  if (o.lock_feet) lock_feet(motion, agent.contacts);
+  return motion;
+}
 
 ExportFormat export_format_for(const std::string& path) {
   const std::string ext = lower_extension(path);
@@ -59,11 +95,7 @@ std::vector<RigAnimation> scene_animations(const Scene& scene, const ExportOptio
   }
   std::vector<RigAnimation> out;
   for (const auto& agent : scene.agents) {
-    SolveOptions solve;
-    solve.hints = agent.rotations;
-    solve.smoothing = o.smoothing;
-    RotationMotion motion = solve_rotations(agent.joints, estimate_skeleton(agent.joints), solve);
-    if (o.lock_feet) lock_feet(motion, agent.contacts);
+    RotationMotion motion = export_motion(agent, o);
     if (!retargeting) {
       RigAnimation a = smpl_rig_animation(motion, agent.name);
       if (o.in_place)

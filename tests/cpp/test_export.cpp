@@ -33,6 +33,8 @@
 #include "test_util.h"
 #include "umf/error.h"
 #include "umf/retarget/bvh.h"
+#include "umf/retarget/export.h"
+#include "umf/retarget/foot_lock.h"
 #include "umf/retarget/fbx.h"
 #include "umf/retarget/gltf.h"
 #include "umf/retarget/rig.h"
@@ -618,6 +620,48 @@ TEST(GltfExport, ExtensionIsCaseInsensitive) {
 }
 
 // ---- Bad input -------------------------------------------------------------
+
+// A scene from `umf generate` is already solved and foot-locked: exporting
+// it keeps its joints (not smoothed a second time), while joints that no
+// rotations reproduce are still solved onto one skeleton.
+TEST(SceneExport, SolvedAgentsAreTakenAsTheyAre) {
+  JointMotion raw = cmu_window(0, 120);
+  SolveOptions solve;
+  solve.smoothing = 1.0f;
+  RotationMotion solved = solve_rotations(raw, estimate_skeleton(raw), solve);
+  lock_feet(solved, {});
+  Scene scene;
+  scene.fps = raw.fps;
+  AgentMotion generated;
+  generated.name = "generated";
+  generated.joints = forward_kinematics(solved);
+  generated.rotations = solved.rotations;
+  AgentMotion jittered = generated;  // the same rotations no longer reproduce these joints
+  jittered.name = "jittered";
+  std::mt19937 rng(3);
+  std::normal_distribution<float> noise(0.0f, 0.01f);
+  for (auto& frame : jittered.joints.frames)
+    for (auto& p : frame) p += glm::vec3(noise(rng), noise(rng), noise(rng));
+  scene.agents = {generated, jittered};
+
+  auto animations = scene_animations(scene, ExportOptions{});
+  ASSERT_EQ(animations.size(), 2u);
+  auto largest_miss = [](const RigAnimation& a, const JointMotion& joints) {
+    auto world = animation_world_positions(a);
+    double worst = 0.0;
+    for (size_t t = 0; t < world.size(); ++t)
+      for (int j = 0; j < kNumJoints; ++j)
+        worst = std::max(worst, static_cast<double>(glm::distance(world[t][j], joints.frames[t][j])));
+    return worst;
+  };
+  ASSERT_EQ(animations[0].rig.bone_count(), kNumJoints);
+  EXPECT_LT(largest_miss(animations[0], generated.joints), 1e-5);
+  // Solved again, on the median bone lengths and smoothed: off the jittered
+  // joints by about the noise, not through them.
+  const double jittered_miss = largest_miss(animations[1], jittered.joints);
+  EXPECT_GT(jittered_miss, 0.01);
+  EXPECT_LT(jittered_miss, 0.15);
+}
 
 TEST(ExportErrors, EmptyAgentListIsADataErrorAndWritesNothing) {
   for (const std::string name : {"empty.fbx", "empty.glb"}) {

@@ -91,7 +91,9 @@ def rig_animations(scene: Scene, rig: RigLike = None, bone_map: BoneMapLike = "a
     """Per agent: name, fps, bone_names, parents, rest_translations [B, 3], rest_rotations [B, 4] (w, x, y, z),
     root_translations [T, 3], rotations [T, B, 4] (w, x, y, z; local, rest included). Without a rig: the
     SMPL-22 skeleton; with one (file path or rig JSON dict): retargeted onto it. Y up, metres.
-    smoothing: the rotation solver's zero-phase Gaussian, in frames (0: none)."""
+    smoothing: the rotation solver's zero-phase Gaussian, in frames (0: none). Agents whose rotations already
+    reproduce their joints (scenes from generate, which solves) are taken as they are: smoothing and lock_feet
+    then change nothing."""
 
 def export_scene(scene: Scene, path: Union[str, PathLike], rig: RigLike = None, bone_map: BoneMapLike = "auto",
                  in_place: bool = False, lock_feet: bool = True, z_up: bool = False,

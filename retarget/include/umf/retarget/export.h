@@ -35,7 +35,14 @@ struct ExportOptions {
   bool bvh_centimetres = false;
 };
 
-// Every agent as a rig animation named after the agent, ready for a writer.
+// One agent's motion as rotations for export: its joints solved (smoothing,
+// lock_feet), unless its own rotations already reproduce its joints within
+// 1 mm on one skeleton (a scene from `umf generate`, which solves and locks):
+// then it is taken as it is.
+RotationMotion export_motion(const AgentMotion& agent, const ExportOptions& options);
+
+// Every agent as a rig animation named after the agent (export_motion, then
+// the SMPL rig or a retarget), ready for a writer.
 // Throws DataError for a bad scene or rig file, InvalidArgument for a bone map
 // that does not fit the rig.
 std::vector<RigAnimation> scene_animations(const Scene& scene, const ExportOptions& options);

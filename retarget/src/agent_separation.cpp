@@ -101,6 +101,26 @@ std::vector<glm::vec2> smoothed(const std::vector<glm::vec2>& x, float sigma_fra
   return out;
 }
 
+// Each frame takes the largest push within `radius` frames of it. Smoothing
+// a brief push alone spreads it thin, so the frames in contact would get only
+// a fraction of it and need many more iterations; widened first, they get
+// nearly all of it.
+std::vector<glm::vec2> widened(const std::vector<glm::vec2>& x, int radius) {
+  const int T = static_cast<int>(x.size());
+  std::vector<glm::vec2> out(x.size(), glm::vec2(0.0f));
+  for (int t = 0; t < T; ++t) {
+    float largest = 0.0f;
+    for (int s = std::max(0, t - radius); s <= std::min(T - 1, t + radius); ++s) {
+      const float length = glm::length(x[static_cast<size_t>(s)]);
+      if (length > largest) {
+        largest = length;
+        out[static_cast<size_t>(t)] = x[static_cast<size_t>(s)];
+      }
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 double trunk_overlap(const JointPositions& a, const JointPositions& b) {
@@ -178,7 +198,7 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
     report.converged = worst <= o.tolerance_m;
     if (report.converged || iteration == o.max_iterations) break;
     for (int k = 0; k < N; ++k) {
-      auto smooth = smoothed(push[k], sigma_frames);
+      auto smooth = smoothed(widened(push[k], static_cast<int>(std::ceil(2.0f * sigma_frames))), sigma_frames);
       for (int t = 0; t < T; ++t) shift[k][t] += smooth[t];
     }
   }

@@ -131,6 +131,22 @@ TEST(AgentSeparation, WalkingThroughSomeoneBecomesWalkingPast) {
   }
 }
 
+// A runner brushing past someone overlaps for a few frames only. Smoothing
+// such a short push over 0.25 s would hand those frames a fraction of it per
+// iteration; the separation still converges in a handful of iterations.
+TEST(AgentSeparation, ABriefBrushConvergesInAFewIterations) {
+  const int T = 60;
+  Scene before = scene_of({walker(T, [](int) { return glm::vec2(0.0f); }),
+                           walker(T, [](int t) { return glm::vec2(0.15f, -6.0f + 0.2f * t); })});
+  ASSERT_GT(worst_trunk_overlap(before), 0.1);
+  Scene after = before;
+  auto report = separate_agents(after);
+  EXPECT_TRUE(report.converged);
+  EXPECT_LE(report.iterations, 10);
+  EXPECT_LE(worst_trunk_overlap(after), SeparationOptions{}.tolerance_m + 1e-4);
+  expect_rigid_horizontal_shift(before, after);
+}
+
 TEST(AgentSeparation, ScenesOfUnequalLengthAreRejected) {
   Scene bad = scene_of({walker(10, [](int) { return glm::vec2(0.0f); }), walker(8, [](int) { return glm::vec2(0.0f); })});
   EXPECT_THROW(separate_agents(bad), DataError);

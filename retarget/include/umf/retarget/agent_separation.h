@@ -15,7 +15,8 @@ namespace umf {
 
 struct SeparationOptions {
   float clearance_m = 0.02f;       // gap kept between the capsules of two people
-  float smoothing_seconds = 0.25f; // sigma of the Gaussian the shifts are smoothed with over time
+  float smoothing_seconds = 0.25f; // sigma of the Gaussian the shifts are smoothed with over time (each
+                                   // push first held for 2 sigma either side, so contacts get all of it)
   int max_iterations = 40;
   float tolerance_m = 0.005f;      // done once no overlap exceeds this
 };

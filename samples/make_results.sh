@@ -81,6 +81,7 @@ if want plots; then
     [ -f "$out/table5_$row.json" ] && ablations+=("$out/table5_$row.json")
   done
   [ ${#ablations[@]} -gt 0 ] && /usr/bin/python3 samples/eval_report.py plot-groups "${ablations[@]}" --out docs/results_groups_ablations.png
-  /usr/bin/python3 samples/eval_report.py plot-curves out/default-model/train out/evaluator/train --out docs/results_training_curves.png
+  /usr/bin/python3 samples/eval_report.py plot-curves out/default-model/train-vae out/default-model/train-vae-further \
+    out/default-model/train-flows out/evaluator/train --out docs/results_training_curves.png
 fi
 echo "reports in $out; Markdown: /usr/bin/python3 samples/eval_report.py markdown $out/table1.json"

@@ -1,12 +1,18 @@
 #!/usr/bin/env bash
 # The recipe of the embedded default model: generate the synthetic corpus
 # (seed 1), then train every stage of the small preset on 2 CPU threads
-# (UMF_TRAIN_THREADS=1 is steadier when other work shares the machine).
+# (UMF_TRAIN_THREADS=1 is steadier when other work shares the machine):
+#   1. the VAE, 2,200 steps;
+#   2. the same VAE 2,200 steps further (--warm-start: a second cosine cycle,
+#      seed 2 for another batch order); it keeps jumps and raised hands that
+#      the first 2,200 steps lose (samples/models/MODEL_CARD.md);
+#   3. the text encoder, P-Flow and S-Flow on that VAE.
 # Re-running continues an interrupted run exactly (checkpoint + --resume).
 #
 #   bash samples/train_default.sh [WORK_DIR]
 #
-# Writes WORK_DIR/corpus, WORK_DIR/train (checkpoint.pt, loss_*.csv) and
+# Writes WORK_DIR/corpus, WORK_DIR/train-vae, WORK_DIR/train-vae-further,
+# WORK_DIR/train-flows (checkpoint.pt, loss_*.csv each) and
 # WORK_DIR/umf-default.umf; copy the latter to samples/models/ to embed it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,10 +24,21 @@ if [ ! -f "$work/corpus/stats.json" ]; then
   rm -rf "$work/corpus"
   "$umf" data synth --out "$work/corpus" --seed 1 --singles 20000 --pairs 8000 --groups 200 --threads 2
 fi
-resume=()
-[ -f "$work/train/checkpoint.pt" ] && resume=(--resume)
-"$umf" train --data "$work/corpus" --work "$work/train" --out "$work/umf-default.umf" \
-  --preset small --seed 1 --threads "${UMF_TRAIN_THREADS:-2}" \
-  --vae-steps 2200 --vae-batch 32 --vae-lr 2e-4 \
-  --pflow-steps 3200 --sflow-steps 1600 --flow-batch 64 --flow-lr 2e-4 \
-  --checkpoint-every 100 "${resume[@]}"
+threads=${UMF_TRAIN_THREADS:-2}
+
+# train STAGE_DIR OUT [ARGS...]: one stage, resumed if its checkpoint exists.
+train() {
+  local dir=$1 out=$2
+  shift 2
+  [ -f "$out" ] && return 0
+  local resume=()
+  [ -f "$dir/checkpoint.pt" ] && resume=(--resume)
+  "$umf" train --data "$work/corpus" --work "$dir" --out "$out" --preset small --threads "$threads" \
+    --checkpoint-every 100 "$@" "${resume[@]}"
+}
+
+train "$work/train-vae" "$work/vae-first.umf" --stages vae --seed 1 --vae-steps 2200 --vae-batch 32 --vae-lr 2e-4
+train "$work/train-vae-further" "$work/vae.umf" --stages vae --seed 2 --vae-steps 2200 --vae-batch 32 --vae-lr 2e-4 \
+  --init-from "$work/vae-first.umf" --warm-start
+train "$work/train-flows" "$work/umf-default.umf" --stages pflow,sflow --seed 1 \
+  --pflow-steps 3200 --sflow-steps 1600 --flow-batch 64 --flow-lr 2e-4 --init-from "$work/vae.umf"

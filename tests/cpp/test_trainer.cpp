@@ -384,6 +384,30 @@ TEST_F(TrainerTest, WarmStartTrainsAStageOnFromTheModelsWeights) {
   EXPECT_EQ(warm.metadata.training["completed"], std::vector<std::string>{"vae"});
   EXPECT_EQ(warm.metadata.training["warm_start"], true);
 
+  // Stopped early and resumed with --resume alone, a warm-started run goes on
+  // exactly as it would have (the geometric terms at full weight from step 0).
+  auto further = [&](const std::string& name) {
+    TrainOptions o = options(name);
+    o.init_from = vae_stage.out;
+    o.warm_start = true;
+    o.stages = {"vae"};
+    return o;
+  };
+  ASSERT_TRUE(train_model(further("further")).finished);
+  std::atomic<bool> stop{false};
+  TrainOptions first = further("further_resumed");
+  first.stop = &stop;
+  first.progress = [&](const TrainProgress& p) {
+    if (p.step == 1) stop = true;
+  };
+  EXPECT_FALSE(train_model(first).finished);
+  TrainOptions second = options("further_resumed");
+  second.stages = {"vae"};
+  second.resume = true;
+  ASSERT_TRUE(train_model(second).finished);
+  LoadedModel straight = load_model(model_path("further")), resumed = load_model(model_path("further_resumed"));
+  EXPECT_EQ(largest_difference(*straight.model->vae, *resumed.model->vae), 0.0);
+
   TrainOptions bad = options("warm_alone");
   bad.warm_start = true;  // nothing to start from
   EXPECT_THROW(train_model(bad), InvalidArgument);

@@ -512,7 +512,9 @@ TrainSummary train_model(const TrainOptions& o) {
     const double base_lr = stage == "vae" ? o.vae_lr : o.flow_lr;
     // The geometric warm-up protects a random decoder from collapsing; a
     // warm-started one already reads z, so it gets the full weights at once.
-    const auto vae_warmup = o.warm_start ? std::pair{-1.0, 0.0} : o.vae_geometric_warmup;
+    // Read from the run's record, so that --resume keeps it without the flag.
+    const bool warm_started = state.metadata.training.value("warm_start", false);
+    const auto vae_warmup = warm_started ? std::pair{-1.0, 0.0} : o.vae_geometric_warmup;
     std::vector<torch::Tensor> params;
     if (stage == "vae") {
       params = model->vae->parameters();

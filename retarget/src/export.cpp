@@ -45,12 +45,12 @@ constexpr float kGivenRotationsTolerance = 1e-3f;  // metres
 // An agent whose rotations already reproduce its joints on one fixed
 // skeleton, as `umf generate` writes them after its solve: its motion as it
 // is. Solving it again would smooth it and lock its feet a second time.
-std::optional<RotationMotion> motion_as_given(const AgentMotion& agent) {
+std::optional<RotationMotion> motion_as_given(const AgentMotion& agent, const Skeleton& skeleton) {
   const auto& frames = agent.joints.frames;
   if (frames.empty() || agent.rotations.size() != frames.size()) return std::nullopt;
   RotationMotion m;
   m.fps = agent.joints.fps;
-  m.skeleton = estimate_skeleton(agent.joints);
+  m.skeleton = skeleton;
   m.rotations = agent.rotations;
   m.root_positions.reserve(frames.size());
   for (size_t t = 0; t < frames.size(); ++t) {
@@ -65,11 +65,12 @@ std::optional<RotationMotion> motion_as_given(const AgentMotion& agent) {
 }  // namespace
 
 RotationMotion export_motion(const AgentMotion& agent, const ExportOptions& o) {
-  if (auto given = motion_as_given(agent)) return *given;
+  const Skeleton skeleton = estimate_skeleton(agent.joints);
+  if (auto given = motion_as_given(agent, skeleton)) return *given;
   SolveOptions solve;
   solve.hints = agent.rotations;
   solve.smoothing = o.smoothing;
-  RotationMotion motion = solve_rotations(agent.joints, estimate_skeleton(agent.joints), solve);
+  RotationMotion motion = solve_rotations(agent.joints, skeleton, solve);
   if (o.lock_feet) lock_feet(motion, agent.contacts);
   return motion;
 }

@@ -32,7 +32,7 @@ void add_model_commands(CLI::App& app) {
   });
 
   auto vae = std::make_shared<std::pair<std::string, VaeCheckOptions>>();
-  CLI::App* recon = model->add_subcommand("vae-check", "Measure the VAE's reconstruction of real clips in metres, and whether raised hands and jumps survive it");
+  CLI::App* recon = model->add_subcommand("vae-check", "Measure the VAE's reconstruction of real clips in metres, and whether raised hands, jumps, steps and hand contacts survive it");
   recon->add_option("model", vae->first, "Model file")->required();
   recon->add_option("--data", vae->second.data, "HumanML3D- or InterHuman-layout folder")->required();
   recon->add_option("--split", vae->second.split, "Split to read")->capture_default_str();
@@ -52,7 +52,18 @@ void add_model_commands(CLI::App& app) {
                           {"pelvis_rise_clips", r.pelvis_rise_clips},
                           {"pelvis_rise_kept", r.pelvis_rise_kept},
                           {"pelvis_rise_real_m", r.pelvis_rise_real_m},
-                          {"pelvis_rise_decoded_m", r.pelvis_rise_decoded_m}};
+                          {"pelvis_rise_decoded_m", r.pelvis_rise_decoded_m},
+                          {"walking_clips", r.walking_clips},
+                          {"ankle_lift_real_m", r.ankle_lift_real_m},
+                          {"ankle_lift_decoded_m", r.ankle_lift_decoded_m},
+                          {"foot_contact_real", r.foot_contact_real},
+                          {"foot_contact_decoded", r.foot_contact_decoded},
+                          {"pair_clips", r.pair_clips},
+                          {"pelvis_distance_error_m", r.pelvis_distance_error_m},
+                          {"hand_contact_clips", r.hand_contact_clips},
+                          {"hand_contact_kept", r.hand_contact_kept},
+                          {"hand_contact_real_m", r.hand_contact_real_m},
+                          {"hand_contact_decoded_m", r.hand_contact_decoded_m}};
     std::cout << out.dump(2) << "\n";
   });
 

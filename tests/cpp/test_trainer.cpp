@@ -3,6 +3,7 @@
 // outputs, determinism and its documented errors.
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -423,9 +424,9 @@ TEST_F(TrainerTest, WarmStartTrainsAStageOnFromTheModelsWeights) {
   }
 }
 
-TEST_F(TrainerTest, VaeCheckCountsTheRaisedHandsAndJumpsOfRealClips) {
+TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClips) {
   const UmfConfig config = load_model(model_path("straight")).metadata.config;
-  int all_hands = 0, all_jumps = 0;
+  int all_hands = 0, all_jumps = 0, all_walks = 0, all_contacts = 0;
   for (const char* data_set : {"humanml3d", "interhuman"}) {
     VaeCheckOptions o;
     o.data = (root / "corpus" / data_set).string();
@@ -440,7 +441,7 @@ TEST_F(TrainerTest, VaeCheckCountsTheRaisedHandsAndJumpsOfRealClips) {
     load.min_seconds = 1.0f;
     load.max_seconds = static_cast<float>(config.max_frames) / config.fps;
     auto clips = load_dataset(o.data, load);
-    int hands = 0, jumps = 0;
+    int hands = 0, jumps = 0, walks = 0, pairs = 0, contacts = 0;
     for (const auto& c : clips) {
       const FloatArray& f = c.people[0];
       const int64_t T = std::min<int64_t>(f.rows(), config.max_frames);
@@ -457,8 +458,37 @@ TEST_F(TrainerTest, VaeCheckCountsTheRaisedHandsAndJumpsOfRealClips) {
       std::sort(start.begin(), start.end());
       hands += std::max(left, right) > 0.15 * T;
       jumps += highest - start[(start.size() - 1) / 2] > 0.10f;  // torch's median: the lower middle value
+      auto at = [&](const FloatArray& g, int64_t t, int joint, int axis) {
+        return g.data[t * g.row_size() + kPositionsOffset + 3 * joint + axis];
+      };
+      walks += std::hypot(at(f, T - 1, 0, 0) - at(f, 0, 0, 0), at(f, T - 1, 0, 2) - at(f, 0, 0, 2)) > 1.0;
+      if (c.people.size() >= 2) {
+        ++pairs;
+        const FloatArray& g = c.people[1];
+        float closest = 1e9f;
+        for (int64_t t = 0; t < T; ++t) {
+          float squared = 0.0f;
+          for (int axis = 0; axis < 3; ++axis) squared += std::pow(at(f, t, kRightWrist, axis) - at(g, t, kRightWrist, axis), 2.0f);
+          closest = std::min(closest, std::sqrt(squared));
+        }
+        contacts += closest < 0.15f;
+      }
     }
     EXPECT_EQ(r.clips, static_cast<int>(clips.size())) << data_set;
+    EXPECT_EQ(r.walking_clips, walks) << data_set;
+    EXPECT_EQ(r.pair_clips, pairs) << data_set;
+    EXPECT_EQ(r.hand_contact_clips, contacts) << data_set;
+    EXPECT_LE(r.hand_contact_kept, r.hand_contact_clips);
+    if (walks > 0) {
+      EXPECT_GT(r.ankle_lift_real_m, 0.0) << data_set;
+      EXPECT_GE(r.foot_contact_real, 0.0);
+      EXPECT_LE(r.foot_contact_real, 1.0);
+    }
+    if (contacts > 0) {
+      EXPECT_LT(r.hand_contact_real_m, 0.15) << data_set;
+    }
+    all_walks += walks;
+    all_contacts += contacts;
     EXPECT_EQ(r.raised_hand_clips, hands) << data_set;
     EXPECT_EQ(r.pelvis_rise_clips, jumps) << data_set;
     EXPECT_GE(r.raised_hand_kept, 0);
@@ -470,8 +500,10 @@ TEST_F(TrainerTest, VaeCheckCountsTheRaisedHandsAndJumpsOfRealClips) {
   }
   // This tiny corpus has raised hands (5 clips) but no jump above 10 cm, so
   // only the hands are checked for being found at all.
-  std::printf("raised hands in %d clips, jumps in %d\n", all_hands, all_jumps);
+  std::printf("raised hands in %d clips, jumps in %d, walks in %d, right-hand contacts in %d\n", all_hands, all_jumps,
+              all_walks, all_contacts);
   EXPECT_GT(all_hands, 0) << "the corpus should hold raised hands to count";
+  EXPECT_GT(all_walks, 0) << "the corpus should hold walks to count";
 }
 
 TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {

@@ -21,6 +21,8 @@ double mean_distance(const torch::Tensor& a, const torch::Tensor& b) { return (a
 
 constexpr double kRaisedHandShare = 0.15;  // of the frames
 constexpr double kPelvisRise = 0.10;       // metres above the start
+constexpr double kWalkingTravel = 1.0;     // metres between the first and last pelvis
+constexpr double kHandContact = 0.15;      // metres between the right wrists
 
 // pos: [1, T, 22, 3] -> the larger share of frames in which a wrist is above its shoulder
 double raised_hand_share(const torch::Tensor& pos) {
@@ -33,6 +35,29 @@ double pelvis_rise(const torch::Tensor& pos) {
   auto y = pos.select(3, 1)[0].select(1, 0);  // [T]
   auto start = y.slice(0, 0, std::min<int64_t>(5, y.size(0))).median();
   return (y.max() - start).item<double>();
+}
+// pos: [1, T, 22, 3] -> horizontal distance of the last pelvis from the first
+double pelvis_travel(const torch::Tensor& pos) {
+  auto ground = pos[0].select(1, 0).index_select(1, torch::tensor({0, 2}, torch::kLong));  // [T, 2]
+  return (ground[-1] - ground[0]).norm().item<double>();
+}
+// pos: [1, T, 22, 3] -> mean over both ankles of highest minus lowest height
+double ankle_lift(const torch::Tensor& pos) {
+  auto y = pos.select(3, 1)[0];  // [T, 22]
+  auto lift = [&](int ankle) { return (y.select(1, ankle).max() - y.select(1, ankle).min()).item<double>(); };
+  return 0.5 * (lift(kLeftAnkle) + lift(kRightAnkle));
+}
+// f: [1, T, 262] -> share of (frame, flag) entries with the foot-contact flag on
+double contact_share(const torch::Tensor& f) {
+  return f.slice(2, kContactsOffset, kFeatureDim).gt(0.5).to(torch::kFloat).mean().item<double>();
+}
+// a, b: [1, T, 22, 3] -> closest approach of the two right wrists
+double right_wrists_closest(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a.select(2, kRightWrist) - b.select(2, kRightWrist)).norm(2, -1).min().item<double>();
+}
+// a, b: [1, T, 22, 3] -> [T] distance between the two pelvises
+torch::Tensor pelvis_distance(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a.select(2, 0) - b.select(2, 0)).norm(2, -1)[0];
 }
 }  // namespace
 
@@ -54,12 +79,22 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
 
   VaeCheckReport r;
   torch::Tensor previous_mu;
-  for (const auto& clip : clips) {
-    const FloatArray& f = clip.people[0];
-    const int64_t T = std::min<int64_t>(f.rows(), m.metadata.config.max_frames);
+  // One person's first T frames -> {features, reconstruction, latent mean}
+  struct Reconstruction {
+    torch::Tensor real, decoded, mu;
+  };
+  auto reconstruct = [&](const FloatArray& f, int64_t T) {
     auto x = torch::from_blob(const_cast<float*>(f.data.data()), {1, f.rows(), f.row_size()}).slice(1, 0, T).clone();
     auto mu = m.model->vae->encode(norm.normalize(x), {}).mu;
-    auto decoded = norm.denormalize(m.model->vae->decode(mu, T));
+    return Reconstruction{x, norm.denormalize(m.model->vae->decode(mu, T)), mu};
+  };
+  for (const auto& clip : clips) {
+    int64_t T = m.metadata.config.max_frames;
+    for (const auto& person : clip.people) T = std::min<int64_t>(T, person.rows());
+    const Reconstruction first = reconstruct(clip.people[0], T);
+    const torch::Tensor& x = first.real;
+    const torch::Tensor& mu = first.mu;
+    const torch::Tensor& decoded = first.decoded;
     auto p = positions(decoded), q = positions(x);
     r.joint_error_m += mean_distance(p, q);
     auto rel = [](const torch::Tensor& t) { return t - t.slice(2, 0, 1); };
@@ -84,6 +119,26 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
       r.pelvis_rise_real_m += rise;
       r.pelvis_rise_decoded_m += decoded_rise;
     }
+    if (pelvis_travel(q) > kWalkingTravel) {
+      ++r.walking_clips;
+      r.ankle_lift_real_m += ankle_lift(q);
+      r.ankle_lift_decoded_m += ankle_lift(p);
+      r.foot_contact_real += contact_share(x);
+      r.foot_contact_decoded += contact_share(decoded);
+    }
+    if (clip.people.size() >= 2) {
+      const Reconstruction second = reconstruct(clip.people[1], T);
+      auto p2 = positions(second.decoded), q2 = positions(second.real);
+      ++r.pair_clips;
+      r.pelvis_distance_error_m += (pelvis_distance(p, p2) - pelvis_distance(q, q2)).abs().mean().item<double>();
+      if (const double closest = right_wrists_closest(q, q2); closest < kHandContact) {
+        const double decoded_closest = right_wrists_closest(p, p2);
+        ++r.hand_contact_clips;
+        r.hand_contact_kept += decoded_closest < kHandContact;
+        r.hand_contact_real_m += closest;
+        r.hand_contact_decoded_m += decoded_closest;
+      }
+    }
     // The neighbour's latent decoded at this clip's length: as good as the
     // clip's own latent means the decoder ignores z.
     auto other = previous_mu.defined() ? previous_mu : mu;
@@ -97,6 +152,14 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
   if (r.pelvis_rise_clips > 0) {
     r.pelvis_rise_real_m /= r.pelvis_rise_clips;
     r.pelvis_rise_decoded_m /= r.pelvis_rise_clips;
+  }
+  if (r.walking_clips > 0)
+    for (double* v : {&r.ankle_lift_real_m, &r.ankle_lift_decoded_m, &r.foot_contact_real, &r.foot_contact_decoded})
+      *v /= r.walking_clips;
+  if (r.pair_clips > 0) r.pelvis_distance_error_m /= r.pair_clips;
+  if (r.hand_contact_clips > 0) {
+    r.hand_contact_real_m /= r.hand_contact_clips;
+    r.hand_contact_decoded_m /= r.hand_contact_clips;
   }
   return r;
 }

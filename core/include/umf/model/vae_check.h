@@ -33,6 +33,21 @@ struct VaeCheckReport {
   // Mean rise of the jumping clips, real and reconstructed: shows a jump that is
   // flattened but not lost.
   double pelvis_rise_real_m = 0.0, pelvis_rise_decoded_m = 0.0;
+  // Gait: clips whose pelvis ends more than 1 m from where it started. Mean
+  // ankle lift (highest minus lowest ankle height, both ankles) and the share
+  // of frames with a foot-contact flag on, real and reconstructed: a VAE that
+  // flattens the steps makes walkers glide.
+  int walking_clips = 0;
+  double ankle_lift_real_m = 0.0, ankle_lift_decoded_m = 0.0;
+  double foot_contact_real = 0.0, foot_contact_decoded = 0.0;
+  // Pairs (clips of two or more people; the first two, each encoded alone):
+  // mean error of the distance between their pelvises, and the clips whose
+  // right wrists come within 15 cm of each other (handshakes, pulls, passes)
+  // with how many reconstructions still do and the closest approach.
+  int pair_clips = 0;
+  double pelvis_distance_error_m = 0.0;
+  int hand_contact_clips = 0, hand_contact_kept = 0;
+  double hand_contact_real_m = 0.0, hand_contact_decoded_m = 0.0;
 };
 
 // Throws DataError for a bad model file or data folder, InvalidArgument when

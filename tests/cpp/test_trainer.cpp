@@ -442,6 +442,7 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
     load.max_seconds = static_cast<float>(config.max_frames) / config.fps;
     auto clips = load_dataset(o.data, load);
     int hands = 0, jumps = 0, walks = 0, pairs = 0, contacts = 0;
+    double ankle_lift_sum = 0.0, closest_sum = 0.0;
     for (const auto& c : clips) {
       const FloatArray& f = c.people[0];
       const int64_t T = std::min<int64_t>(f.rows(), config.max_frames);
@@ -461,7 +462,17 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
       auto at = [&](const FloatArray& g, int64_t t, int joint, int axis) {
         return g.data[t * g.row_size() + kPositionsOffset + 3 * joint + axis];
       };
-      walks += std::hypot(at(f, T - 1, 0, 0) - at(f, 0, 0, 0), at(f, T - 1, 0, 2) - at(f, 0, 0, 2)) > 1.0;
+      if (std::hypot(at(f, T - 1, 0, 0) - at(f, 0, 0, 0), at(f, T - 1, 0, 2) - at(f, 0, 0, 2)) > 1.0) {
+        ++walks;
+        for (int ankle : {kLeftAnkle, kRightAnkle}) {
+          float low = 1e9f, high = -1e9f;
+          for (int64_t t = 0; t < T; ++t) {
+            low = std::min(low, at(f, t, ankle, 1));
+            high = std::max(high, at(f, t, ankle, 1));
+          }
+          ankle_lift_sum += 0.5 * (high - low);
+        }
+      }
       if (c.people.size() >= 2) {
         ++pairs;
         const FloatArray& g = c.people[1];
@@ -471,7 +482,10 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
           for (int axis = 0; axis < 3; ++axis) squared += std::pow(at(f, t, kRightWrist, axis) - at(g, t, kRightWrist, axis), 2.0f);
           closest = std::min(closest, std::sqrt(squared));
         }
-        contacts += closest < 0.15f;
+        if (closest < 0.15f) {
+          ++contacts;
+          closest_sum += closest;
+        }
       }
     }
     EXPECT_EQ(r.clips, static_cast<int>(clips.size())) << data_set;
@@ -480,12 +494,12 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
     EXPECT_EQ(r.hand_contact_clips, contacts) << data_set;
     EXPECT_LE(r.hand_contact_kept, r.hand_contact_clips);
     if (walks > 0) {
-      EXPECT_GT(r.ankle_lift_real_m, 0.0) << data_set;
+      EXPECT_NEAR(r.ankle_lift_real_m, ankle_lift_sum / walks, 1e-5) << data_set;
       EXPECT_GE(r.foot_contact_real, 0.0);
       EXPECT_LE(r.foot_contact_real, 1.0);
     }
     if (contacts > 0) {
-      EXPECT_LT(r.hand_contact_real_m, 0.15) << data_set;
+      EXPECT_NEAR(r.hand_contact_real_m, closest_sum / contacts, 1e-5) << data_set;
     }
     all_walks += walks;
     all_contacts += contacts;
@@ -498,8 +512,8 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
     all_hands += hands;
     all_jumps += jumps;
   }
-  // This tiny corpus has raised hands (5 clips) but no jump above 10 cm, so
-  // only the hands are checked for being found at all.
+  // This tiny corpus has raised hands (5 clips) and walks (2) but no jump
+  // above 10 cm, so only hands and walks are checked for being found at all.
   std::printf("raised hands in %d clips, jumps in %d, walks in %d, right-hand contacts in %d\n", all_hands, all_jumps,
               all_walks, all_contacts);
   EXPECT_GT(all_hands, 0) << "the corpus should hold raised hands to count";

@@ -446,7 +446,11 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
     for (const auto& c : clips) {
       const FloatArray& f = c.people[0];
       const int64_t T = std::min<int64_t>(f.rows(), config.max_frames);
-      auto height = [&](int64_t t, int joint) { return f.data[t * f.row_size() + kPositionsOffset + 3 * joint + 1]; };
+      // One coordinate of one joint at frame t of a person's features.
+      auto at = [&](const FloatArray& g, int64_t t, int joint, int axis) {
+        return g.data[t * g.row_size() + kPositionsOffset + 3 * joint + axis];
+      };
+      auto height = [&](int64_t t, int joint) { return at(f, t, joint, 1); };
       int left = 0, right = 0;
       float highest = height(0, 0);
       std::vector<float> start;
@@ -459,16 +463,13 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
       std::sort(start.begin(), start.end());
       hands += std::max(left, right) > 0.15 * T;
       jumps += highest - start[(start.size() - 1) / 2] > 0.10f;  // torch's median: the lower middle value
-      auto at = [&](const FloatArray& g, int64_t t, int joint, int axis) {
-        return g.data[t * g.row_size() + kPositionsOffset + 3 * joint + axis];
-      };
       if (std::hypot(at(f, T - 1, 0, 0) - at(f, 0, 0, 0), at(f, T - 1, 0, 2) - at(f, 0, 0, 2)) > 1.0) {
         ++walks;
         for (int ankle : {kLeftAnkle, kRightAnkle}) {
           float low = 1e9f, high = -1e9f;
           for (int64_t t = 0; t < T; ++t) {
-            low = std::min(low, at(f, t, ankle, 1));
-            high = std::max(high, at(f, t, ankle, 1));
+            low = std::min(low, height(t, ankle));
+            high = std::max(high, height(t, ankle));
           }
           ankle_lift_sum += 0.5 * (high - low);
         }

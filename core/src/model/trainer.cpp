@@ -10,6 +10,10 @@
 #include <sstream>
 #include <unordered_set>
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
 
@@ -446,6 +450,20 @@ UmfConfig geometric_warmup(const UmfConfig& config, int step, int total, std::pa
 
 at::Generator torch_generator(uint64_t seed) { return at::make_generator<at::CPUGeneratorImpl>(seed); }
 
+// Every training step allocates and frees the same activation and gradient
+// buffers, many above glibc's default 128 KiB mmap threshold. Left alone, each
+// is a fresh mmap whose pages the kernel zeroes on first touch, and the heap
+// is trimmed back after every step: a third of a step was system time
+// (docs/RESULTS.md, "The allocator"). Buffers up to 32 MiB from the heap, and
+// a heap that keeps up to 1 GiB free, make a step about 1.9x faster with
+// bit-identical results. Process-wide, so only the training entry point sets it.
+void keep_training_buffers_on_the_heap() {
+#ifdef __GLIBC__
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
+}
+
 }  // namespace
 
 TrainSummary train_model(const TrainOptions& o) {
@@ -464,6 +482,7 @@ TrainSummary train_model(const TrainOptions& o) {
   if (o.resume && !fs::exists(checkpoint)) throw InvalidArgument(checkpoint + " does not exist: nothing to resume");
   if (o.warm_start && o.init_from.empty()) throw InvalidArgument("--warm-start needs --init-from: the model to start from");
   if (o.threads > 0) torch::set_num_threads(o.threads);
+  keep_training_buffers_on_the_heap();
 
   RunState state;
   bool resuming = o.resume;

@@ -145,7 +145,65 @@ VaeLosses vae_loss(const VaeOutput& out, const torch::Tensor& x, const torch::Te
   l.bone_length = masked_mean((bone_lengths(pos) - bone_lengths(target_pos)).abs(), w);
   l.total = l.reconstruction + c.lambda_kl * l.kl + c.lambda_velocity * l.velocity + c.lambda_foot * l.foot_contact +
             c.lambda_bone * l.bone_length;
+  l.frames = w.sum();
+  l.frame_pairs = pair_w.sum();
+  l.planted = (contact * pair_w.view({B, T - 1, 1})).sum();
+  l.samples = B;
   return l;
+}
+
+VaeLosses combine_vae_losses(const std::vector<VaeLosses>& parts, const UmfConfig& c) {
+  if (parts.empty()) throw InvalidArgument("combine_vae_losses: no parts");
+  if (parts.size() == 1) return parts[0];
+  auto combine = [&](torch::Tensor VaeLosses::*term, auto count_of) {
+    torch::Tensor sum, count;
+    for (const auto& p : parts) {
+      const torch::Tensor n = count_of(p);
+      sum = sum.defined() ? sum + p.*term * n : p.*term * n;
+      count = count.defined() ? count + n : n;
+    }
+    return sum / count.clamp_min(1.0);  // a part with nothing to average has mean 0 and weight 0
+  };
+  auto frames = [](const VaeLosses& p) { return p.frames; };
+  VaeLosses l;
+  l.reconstruction = combine(&VaeLosses::reconstruction, frames);
+  l.kl = combine(&VaeLosses::kl, [](const VaeLosses& p) {
+    return torch::full({}, static_cast<double>(p.samples), p.kl.options());
+  });
+  l.velocity = combine(&VaeLosses::velocity, [](const VaeLosses& p) { return p.frame_pairs; });
+  l.foot_contact = combine(&VaeLosses::foot_contact, [](const VaeLosses& p) { return p.planted; });
+  l.bone_length = combine(&VaeLosses::bone_length, frames);
+  l.total = l.reconstruction + c.lambda_kl * l.kl + c.lambda_velocity * l.velocity + c.lambda_foot * l.foot_contact +
+            c.lambda_bone * l.bone_length;
+  l.frames = parts[0].frames;
+  l.frame_pairs = parts[0].frame_pairs;
+  l.planted = parts[0].planted;
+  l.samples = parts[0].samples;
+  for (size_t i = 1; i < parts.size(); ++i) {
+    l.frames = l.frames + parts[i].frames;
+    l.frame_pairs = l.frame_pairs + parts[i].frame_pairs;
+    l.planted = l.planted + parts[i].planted;
+    l.samples += parts[i].samples;
+  }
+  return l;
+}
+
+std::vector<std::pair<torch::Tensor, torch::Tensor>> split_by_length(const torch::Tensor& x, const torch::Tensor& valid,
+                                                                     int parts) {
+  // x: [B, T, D], valid: [B, T] -> groups [b, t, D], [b, t]
+  const int64_t B = x.size(0);
+  if (parts <= 1 || B < 2 || !valid.defined()) return {{x, valid}};
+  auto lengths = valid.to(torch::kLong).sum(1);
+  auto order = std::get<1>(lengths.sort(/*stable=*/true, /*dim=*/0, /*descending=*/false));
+  const int64_t groups = std::min<int64_t>(parts, B);
+  std::vector<std::pair<torch::Tensor, torch::Tensor>> out;
+  for (int64_t g = 0; g < groups; ++g) {
+    const int64_t begin = B * g / groups, end = B * (g + 1) / groups;
+    auto rows = order.slice(0, begin, end);
+    const int64_t longest = std::max<int64_t>(1, lengths.index_select(0, rows).max().item<int64_t>());
+    out.emplace_back(x.index_select(0, rows).narrow(1, 0, longest), valid.index_select(0, rows).narrow(1, 0, longest));
+  }
+  return out;
 }
 
 }  // namespace umf

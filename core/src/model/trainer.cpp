@@ -481,6 +481,7 @@ TrainSummary train_model(const TrainOptions& o) {
     throw InvalidArgument(checkpoint + " exists: pass --resume to continue it, or choose another work folder");
   if (o.resume && !fs::exists(checkpoint)) throw InvalidArgument(checkpoint + " does not exist: nothing to resume");
   if (o.warm_start && o.init_from.empty()) throw InvalidArgument("--warm-start needs --init-from: the model to start from");
+  if (o.vae_length_groups < 1) throw InvalidArgument("--vae-length-groups must be at least 1");
   if (o.threads > 0) torch::set_num_threads(o.threads);
   keep_training_buffers_on_the_heap();
 
@@ -502,6 +503,7 @@ TrainSummary train_model(const TrainOptions& o) {
                                {"clips", corpus.captions.size()},
                                {"sequences", corpus.sequences.size()},
                                {"seed", o.seed}};
+    if (o.vae_length_groups > 1) state.metadata.training["vae_length_groups"] = o.vae_length_groups;
   }
   const UmfConfig& config = state.metadata.config;
   torch::manual_seed(o.seed);  // the initial weights come from the seed too
@@ -534,6 +536,7 @@ TrainSummary train_model(const TrainOptions& o) {
     // Read from the run's record, so that --resume keeps it without the flag.
     const bool warm_started = state.metadata.training.value("warm_start", false);
     const auto vae_warmup = warm_started ? std::pair{-1.0, 0.0} : o.vae_geometric_warmup;
+    const int vae_length_groups = state.metadata.training.value("vae_length_groups", 1);
     std::vector<torch::Tensor> params;
     if (stage == "vae") {
       params = model->vae->parameters();
@@ -598,8 +601,11 @@ TrainSummary train_model(const TrainOptions& o) {
       torch::Tensor loss;
       if (stage == "vae") {
         auto [x, valid] = vae_batch(corpus, o.vae_batch, o.min_frames, config.max_frames, rng);
-        auto out = model->vae->forward(x, valid, gen);
-        auto l = vae_loss(out, x, valid, norm, geometric_warmup(config, step, total, vae_warmup));
+        const UmfConfig weights = geometric_warmup(config, step, total, vae_warmup);
+        std::vector<VaeLosses> parts;
+        for (const auto& [xg, valid_g] : split_by_length(x, valid, vae_length_groups))
+          parts.push_back(vae_loss(model->vae->forward(xg, valid_g, gen), xg, valid_g, norm, weights));
+        auto l = combine_vae_losses(parts, weights);
         loss = l.total;
         values = {l.total.item<double>(),        l.reconstruction.item<double>(), l.kl.item<double>(),
                   l.velocity.item<double>(),     l.foot_contact.item<double>(),   l.bone_length.item<double>()};

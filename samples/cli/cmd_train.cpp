@@ -102,7 +102,8 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--vae-batch", t.vae_batch, "VAE batch size")->capture_default_str();
   cmd->add_option("--vae-length-groups", t.vae_length_groups,
                   "Run each VAE batch as this many groups of similar window length (less padding, the same "
-                  "loss up to rounding; 1: the whole batch at once)")
+                  "loss; only the noise draws differ; 1: the whole batch at once, as the default model was "
+                  "trained). --resume keeps the value the run started with")
       ->capture_default_str();
   cmd->add_option("--flow-batch", t.flow_batch, "Flow batch size")->capture_default_str();
   cmd->add_option("--vae-lr", t.vae_lr, "VAE learning rate")->capture_default_str();

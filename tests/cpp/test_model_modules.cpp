@@ -9,6 +9,7 @@
 
 #include "model_test_util.h"
 #include "umf/core/error.h"
+#include "umf/core/features.h"
 #include "umf/model/flow_denoiser.h"
 #include "umf/model/motion_vae.h"
 #include "umf/model/pflow.h"
@@ -193,11 +194,16 @@ TEST_F(MotionVaeTest, LengthGroupsGiveTheLossAndGradientsOfTheWholeBatch) {
   MotionVae vae(c);
   vae->eval();  // no dropout, z = mu: both runs compute the same function
   auto norm = FeatureNorm{torch::rand({262}) * 0.1, torch::rand({262}) + 0.5};
-  const std::vector<int64_t> lengths = {10, 3, 7, 10, 5};
+  // Three groups: lengths 1, 3 | 5, 7 | 10, 10. The first has no frame pairs
+  // and no planted feet: its velocity and foot means have nothing to average.
+  const std::vector<int64_t> lengths = {10, 3, 7, 10, 5, 1};
   const int64_t B = static_cast<int64_t>(lengths.size()), T = 10;
   auto x = torch::randn({B, T, 262});  // about a third of the contact flags come out planted
+  auto lifted = ((torch::zeros({262}) - norm.mean) / norm.std).slice(0, kContactsOffset, kContactsOffset + 4);
+  for (int64_t b : {1, 5}) x[b].slice(1, kContactsOffset, kContactsOffset + 4).copy_(lifted.expand({T, 4}));
   auto valid = torch::zeros({B, T}, torch::kBool);
   for (int64_t b = 0; b < B; ++b) valid[b].slice(0, 0, lengths[b]).fill_(true);
+  ASSERT_EQ(split_by_length(x, valid, 3).size(), 3u);
 
   auto loss_and_grads = [&](int groups) {
     vae->zero_grad();
@@ -216,8 +222,9 @@ TEST_F(MotionVaeTest, LengthGroupsGiveTheLossAndGradientsOfTheWholeBatch) {
   for (auto term : {&VaeLosses::total, &VaeLosses::reconstruction, &VaeLosses::kl, &VaeLosses::velocity,
                     &VaeLosses::foot_contact, &VaeLosses::bone_length})
     EXPECT_NEAR((grouped.*term).item<double>(), (whole.*term).item<double>(), 1e-5);
-  EXPECT_EQ(grouped.frames.item<int64_t>(), 35);
-  EXPECT_EQ(grouped.samples, B);
+  EXPECT_EQ(grouped.frames.item<int64_t>(), 36);
+  EXPECT_EQ(grouped.samples.item<int64_t>(), B);
+  EXPECT_EQ(grouped.planted.item<double>(), whole.planted.item<double>());
   double largest = 0.0, worst = 0.0;
   for (size_t i = 0; i < whole_grads.size(); ++i) {
     largest = std::max(largest, whole_grads[i].abs().max().item<double>());

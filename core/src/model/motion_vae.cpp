@@ -116,6 +116,11 @@ torch::Tensor bone_lengths(const torch::Tensor& pos) {
   auto parent = pos.index_select(2, parents);
   return (child - parent).pow(2).sum(-1).add(1e-12).sqrt();
 }
+// Eq. 5: the reconstruction plus the weighted KL and geometric terms.
+torch::Tensor weighted_total(const VaeLosses& l, const UmfConfig& c) {
+  return l.reconstruction + c.lambda_kl * l.kl + c.lambda_velocity * l.velocity + c.lambda_foot * l.foot_contact +
+         c.lambda_bone * l.bone_length;
+}
 }  // namespace
 
 VaeLosses vae_loss(const VaeOutput& out, const torch::Tensor& x, const torch::Tensor& valid, const FeatureNorm& norm,
@@ -139,52 +144,43 @@ VaeLosses vae_loss(const VaeOutput& out, const torch::Tensor& x, const torch::Te
   // Foot joints in contact order (left ankle, left foot, right ankle, right foot).
   auto feet = torch::tensor({int64_t{kLeftAnkle}, int64_t{kLeftFoot}, int64_t{kRightAnkle}, int64_t{kRightFoot}});
   auto contact = target.slice(2, kContactsOffset, kContactsOffset + 4).slice(1, 0, T - 1).gt(0.5).to(x.dtype());
+  auto planted = contact * pair_w.view({B, T - 1, 1});
   auto foot_speed = dpos.index_select(2, feet).abs().sum(-1);  // [B, T-1, 4]
-  l.foot_contact = masked_mean(foot_speed, contact * pair_w.view({B, T - 1, 1}));
+  l.foot_contact = masked_mean(foot_speed, planted);
 
   l.bone_length = masked_mean((bone_lengths(pos) - bone_lengths(target_pos)).abs(), w);
-  l.total = l.reconstruction + c.lambda_kl * l.kl + c.lambda_velocity * l.velocity + c.lambda_foot * l.foot_contact +
-            c.lambda_bone * l.bone_length;
+  l.total = weighted_total(l, c);
   l.frames = w.sum();
   l.frame_pairs = pair_w.sum();
-  l.planted = (contact * pair_w.view({B, T - 1, 1})).sum();
-  l.samples = B;
+  l.planted = planted.sum();
+  l.samples = torch::full({}, static_cast<double>(B), x.options());
   return l;
 }
 
 VaeLosses combine_vae_losses(const std::vector<VaeLosses>& parts, const UmfConfig& c) {
   if (parts.empty()) throw InvalidArgument("combine_vae_losses: no parts");
   if (parts.size() == 1) return parts[0];
-  auto combine = [&](torch::Tensor VaeLosses::*term, auto count_of) {
-    torch::Tensor sum, count;
-    for (const auto& p : parts) {
-      const torch::Tensor n = count_of(p);
-      sum = sum.defined() ? sum + p.*term * n : p.*term * n;
-      count = count.defined() ? count + n : n;
-    }
-    return sum / count.clamp_min(1.0);  // a part with nothing to average has mean 0 and weight 0
+  using Term = torch::Tensor VaeLosses::*;
+  auto sum_of = [&](Term count) {
+    torch::Tensor total = parts[0].*count;
+    for (size_t i = 1; i < parts.size(); ++i) total = total + parts[i].*count;
+    return total;
   };
-  auto frames = [](const VaeLosses& p) { return p.frames; };
+  // A part with nothing to average (no planted feet, one frame) has mean 0 and weight 0.
+  auto combine = [&](Term mean, Term count) {
+    torch::Tensor weighted = parts[0].*mean * (parts[0].*count);
+    for (size_t i = 1; i < parts.size(); ++i) weighted = weighted + parts[i].*mean * (parts[i].*count);
+    return weighted / sum_of(count).clamp_min(1.0);
+  };
   VaeLosses l;
-  l.reconstruction = combine(&VaeLosses::reconstruction, frames);
-  l.kl = combine(&VaeLosses::kl, [](const VaeLosses& p) {
-    return torch::full({}, static_cast<double>(p.samples), p.kl.options());
-  });
-  l.velocity = combine(&VaeLosses::velocity, [](const VaeLosses& p) { return p.frame_pairs; });
-  l.foot_contact = combine(&VaeLosses::foot_contact, [](const VaeLosses& p) { return p.planted; });
-  l.bone_length = combine(&VaeLosses::bone_length, frames);
-  l.total = l.reconstruction + c.lambda_kl * l.kl + c.lambda_velocity * l.velocity + c.lambda_foot * l.foot_contact +
-            c.lambda_bone * l.bone_length;
-  l.frames = parts[0].frames;
-  l.frame_pairs = parts[0].frame_pairs;
-  l.planted = parts[0].planted;
-  l.samples = parts[0].samples;
-  for (size_t i = 1; i < parts.size(); ++i) {
-    l.frames = l.frames + parts[i].frames;
-    l.frame_pairs = l.frame_pairs + parts[i].frame_pairs;
-    l.planted = l.planted + parts[i].planted;
-    l.samples += parts[i].samples;
-  }
+  l.reconstruction = combine(&VaeLosses::reconstruction, &VaeLosses::frames);
+  l.kl = combine(&VaeLosses::kl, &VaeLosses::samples);
+  l.velocity = combine(&VaeLosses::velocity, &VaeLosses::frame_pairs);
+  l.foot_contact = combine(&VaeLosses::foot_contact, &VaeLosses::planted);
+  l.bone_length = combine(&VaeLosses::bone_length, &VaeLosses::frames);
+  l.total = weighted_total(l, c);
+  for (Term count : {&VaeLosses::frames, &VaeLosses::frame_pairs, &VaeLosses::planted, &VaeLosses::samples})
+    l.*count = sum_of(count);
   return l;
 }
 

@@ -453,10 +453,11 @@ at::Generator torch_generator(uint64_t seed) { return at::make_generator<at::CPU
 // Every training step allocates and frees the same activation and gradient
 // buffers, many above glibc's default 128 KiB mmap threshold. Left alone, each
 // is a fresh mmap whose pages the kernel zeroes on first touch, and the heap
-// is trimmed back after every step: a third of a step was system time
-// (docs/RESULTS.md, "The allocator"). Buffers up to 32 MiB from the heap, and
-// a heap that keeps up to 1 GiB free, make a step about 1.9x faster with
-// bit-identical results. Process-wide, so only the training entry point sets it.
+// is trimmed back after every step: in S-Flow a fifth of the process time was
+// system time. Buffers up to 32 MiB (glibc's largest threshold) from the heap,
+// and a heap that keeps up to 1 GiB free, made an S-Flow step 1.9x faster with
+// bit-identical losses (docs/RESULTS.md, "Training speed"). It is process-wide
+// and stays set: a process that trains spends its life training.
 void keep_training_buffers_on_the_heap() {
 #ifdef __GLIBC__
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
@@ -503,7 +504,8 @@ TrainSummary train_model(const TrainOptions& o) {
                                {"clips", corpus.captions.size()},
                                {"sequences", corpus.sequences.size()},
                                {"seed", o.seed}};
-    if (o.vae_length_groups > 1) state.metadata.training["vae_length_groups"] = o.vae_length_groups;
+    const bool trains_vae = std::find(o.stages.begin(), o.stages.end(), "vae") != o.stages.end();
+    if (trains_vae && o.vae_length_groups > 1) state.metadata.training["vae_length_groups"] = o.vae_length_groups;
   }
   const UmfConfig& config = state.metadata.config;
   torch::manual_seed(o.seed);  // the initial weights come from the seed too
@@ -519,6 +521,8 @@ TrainSummary train_model(const TrainOptions& o) {
   auto is_done = [&](const std::string& s) {
     return std::find(state.completed.begin(), state.completed.end(), s) != state.completed.end();
   };
+  // From the run's record, so that --resume keeps what the run started with.
+  const int vae_length_groups = state.metadata.training.value("vae_length_groups", 1);
   torch::Tensor latents;  // [sequences, p, r], normalised by the latent statistics
   auto ensure_latents = [&]() {
     if (latents.defined()) return;
@@ -536,7 +540,6 @@ TrainSummary train_model(const TrainOptions& o) {
     // Read from the run's record, so that --resume keeps it without the flag.
     const bool warm_started = state.metadata.training.value("warm_start", false);
     const auto vae_warmup = warm_started ? std::pair{-1.0, 0.0} : o.vae_geometric_warmup;
-    const int vae_length_groups = state.metadata.training.value("vae_length_groups", 1);
     std::vector<torch::Tensor> params;
     if (stage == "vae") {
       params = model->vae->parameters();

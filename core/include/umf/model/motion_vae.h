@@ -69,8 +69,7 @@ struct VaeLosses {
   // into the loss of the whole: valid frames (reconstruction, bone lengths),
   // pairs of valid frames (velocity), planted foot entries (foot contact) and
   // samples (KL).
-  torch::Tensor frames, frame_pairs, planted;
-  int64_t samples = 0;
+  torch::Tensor frames, frame_pairs, planted, samples;
 };
 
 // out: the VAE's output for target x ([B, T, 262], normalised), valid [B, T] or undefined.
@@ -83,10 +82,10 @@ VaeLosses vae_loss(const VaeOutput& out, const torch::Tensor& x, const torch::Te
 // result equals vae_loss on the whole batch. One part is returned as it is.
 VaeLosses combine_vae_losses(const std::vector<VaeLosses>& parts, const UmfConfig& config);
 
-// Splits a padded batch (x [B, T, D], valid [B, T]) into at most `parts`
-// groups of similar length, shortest first, each cut to its own longest
-// window: the padding the VAE would otherwise run on is mostly gone. With
-// parts <= 1 the batch comes back whole and unchanged.
+// Splits a padded batch (x [B, T, D], valid [B, T], each row's valid frames
+// first) into at most `parts` groups of similar length, shortest first, each
+// cut to its own longest window: the padding the VAE would otherwise run on
+// is mostly gone. With parts <= 1 the batch comes back whole and unchanged.
 std::vector<std::pair<torch::Tensor, torch::Tensor>> split_by_length(const torch::Tensor& x, const torch::Tensor& valid,
                                                                      int parts);
 

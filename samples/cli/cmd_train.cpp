@@ -100,11 +100,6 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--pflow-steps", t.pflow_steps, "P-Flow optimisation steps")->capture_default_str();
   cmd->add_option("--sflow-steps", t.sflow_steps, "S-Flow optimisation steps")->capture_default_str();
   cmd->add_option("--vae-batch", t.vae_batch, "VAE batch size")->capture_default_str();
-  cmd->add_option("--vae-length-groups", t.vae_length_groups,
-                  "Run each VAE batch as this many groups of similar window length (less padding, the same "
-                  "loss; only the noise draws differ; 1: the whole batch at once, as the default model was "
-                  "trained). --resume keeps the value the run started with")
-      ->capture_default_str();
   cmd->add_option("--flow-batch", t.flow_batch, "Flow batch size")->capture_default_str();
   cmd->add_option("--vae-lr", t.vae_lr, "VAE learning rate")->capture_default_str();
   cmd->add_option("--flow-lr", t.flow_lr, "Flow learning rate")->capture_default_str();
@@ -114,7 +109,7 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--threads", t.threads, "CPU threads")->capture_default_str();
   cmd->add_option("--init-from", t.init_from,
                   "A finished model whose weights, normalisation and vocabulary seed the run; stages not in "
-                  "--stages are taken from it");
+                  "--stages and before the last listed one are taken from it (later ones are left out)");
   cmd->add_flag("--warm-start", t.warm_start,
                 "With --init-from: the stages in --stages start from its weights too (train further or "
                 "fine-tune) instead of a random initialisation");

@@ -39,6 +39,12 @@ TEST(ModelConfig, FilesWithoutFlowTextTokensKeepEveryTextToken) {
   // A file written before the field existed fed every text token to the flows.
   j.erase("flow_text_tokens");
   EXPECT_TRUE(j.get<UmfConfig>().flow_text_tokens);
+  // Files written before the pose term existed were trained without it.
+  nlohmann::json with_pose = UmfConfig::default_small();
+  with_pose["lambda_pose"] = 0.5;
+  EXPECT_EQ(with_pose.get<UmfConfig>().lambda_pose, 0.5);
+  j.erase("lambda_pose");
+  EXPECT_EQ(j.get<UmfConfig>().lambda_pose, 0.0);
   // Any other missing field is still an error.
   j.erase("flow_width");
   EXPECT_THROW(j.get<UmfConfig>(), nlohmann::json::exception);

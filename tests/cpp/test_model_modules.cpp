@@ -9,7 +9,6 @@
 
 #include "model_test_util.h"
 #include "umf/core/error.h"
-#include "umf/core/features.h"
 #include "umf/model/flow_denoiser.h"
 #include "umf/model/motion_vae.h"
 #include "umf/model/pflow.h"
@@ -157,6 +156,7 @@ TEST_F(MotionVaeTest, LossTermsMeasureWhatTheyName) {
   EXPECT_NEAR(l.velocity.item<double>(), 0.0, 1e-5);
   EXPECT_NEAR(l.bone_length.item<double>(), 0.0, 1e-5);
   EXPECT_NEAR(l.foot_contact.item<double>(), 0.0, 1e-9);  // no contacts in the target
+  EXPECT_NEAR(l.pose.item<double>(), 0.0, 1e-5);
 
   // Target says planted: the predicted feet move |0.02| + |0.01| per frame (L1 over xyz).
   auto planted = norm.normalize(consistent_clip(10, step, 1.0f));
@@ -174,6 +174,18 @@ TEST_F(MotionVaeTest, LossTermsMeasureWhatTheyName) {
   EXPECT_NEAR(l3.bone_length.item<double>(), 0.1 * mean_bone, 1e-4);
   EXPECT_NEAR(l3.velocity.item<double>(), 0.1 * (0.02 + 0.0 + 0.01) / 3.0, 1e-4);
   EXPECT_GT(l3.reconstruction.item<double>(), 0.0);
+  // The pose about the pelvis is 10% larger too: the mean of 0.1 |joint - pelvis| over every coordinate.
+  double mean_offset = 0.0;
+  auto rest_pos = rest.rest_positions();
+  for (int j = 0; j < 22; ++j)
+    for (int a = 0; a < 3; ++a) mean_offset += std::abs(rest_pos[j][a] - rest_pos[0][a]) / 66.0;
+  EXPECT_NEAR(l3.pose.item<double>(), 0.1 * mean_offset, 1e-4);
+  // The whole body moved 0.5 m sideways: the same pose, a wrong place.
+  auto moved = target.clone();
+  for (int j = 0; j < 22; ++j) moved[0].select(1, 3 * j).add_(0.5);
+  auto l6 = vae_loss({norm.normalize(moved), out.mu, out.logvar, {}}, x, {}, norm, c);
+  EXPECT_NEAR(l6.pose.item<double>(), 0.0, 1e-5);
+  EXPECT_GT(l6.reconstruction.item<double>(), 0.0);
   // KL of N(1, I) against N(0, I): 0.5 per entry.
   auto l4 = vae_loss({x.clone(), torch::ones({1, 4, 4}), torch::zeros({1, 4, 4}), {}}, x, {}, norm, c);
   EXPECT_NEAR(l4.kl.item<double>(), 0.5, 1e-6);
@@ -185,74 +197,7 @@ TEST_F(MotionVaeTest, LossTermsMeasureWhatTheyName) {
   auto l5 = vae_loss({garbage, out.mu, out.logvar, {}}, x, valid, norm, c);
   EXPECT_NEAR(l5.reconstruction.item<double>(), 0.0, 1e-9);
   EXPECT_NEAR(l5.bone_length.item<double>(), 0.0, 1e-5);
-}
-
-TEST_F(MotionVaeTest, LengthGroupsGiveTheLossAndGradientsOfTheWholeBatch) {
-  auto c = tiny_config();
-  c.vae_frame_patch = 2;  // odd window lengths leave a half-filled token
-  c.lambda_velocity = c.lambda_foot = c.lambda_bone = 0.5;
-  MotionVae vae(c);
-  vae->eval();  // no dropout, z = mu: both runs compute the same function
-  auto norm = FeatureNorm{torch::rand({262}) * 0.1, torch::rand({262}) + 0.5};
-  // Three groups: lengths 1, 3 | 5, 7 | 10, 10. The first has no frame pairs
-  // and no planted feet: its velocity and foot means have nothing to average.
-  const std::vector<int64_t> lengths = {10, 3, 7, 10, 5, 1};
-  const int64_t B = static_cast<int64_t>(lengths.size()), T = 10;
-  auto x = torch::randn({B, T, 262});  // about a third of the contact flags come out planted
-  auto lifted = ((torch::zeros({262}) - norm.mean) / norm.std).slice(0, kContactsOffset, kContactsOffset + 4);
-  for (int64_t b : {1, 5}) x[b].slice(1, kContactsOffset, kContactsOffset + 4).copy_(lifted.expand({T, 4}));
-  auto valid = torch::zeros({B, T}, torch::kBool);
-  for (int64_t b = 0; b < B; ++b) valid[b].slice(0, 0, lengths[b]).fill_(true);
-  ASSERT_EQ(split_by_length(x, valid, 3).size(), 3u);
-
-  auto loss_and_grads = [&](int groups) {
-    vae->zero_grad();
-    std::vector<VaeLosses> parts;
-    for (const auto& [xg, vg] : split_by_length(x, valid, groups))
-      parts.push_back(vae_loss(vae->forward(xg, vg), xg, vg, norm, c));
-    auto l = combine_vae_losses(parts, c);
-    l.total.backward();
-    std::vector<torch::Tensor> grads;
-    for (const auto& p : vae->parameters()) grads.push_back(p.grad().clone());
-    return std::pair{l, grads};
-  };
-  auto [whole, whole_grads] = loss_and_grads(1);
-  auto [grouped, grouped_grads] = loss_and_grads(3);
-  EXPECT_GT(whole.planted.item<double>(), 0.0);  // the foot term is exercised
-  for (auto term : {&VaeLosses::total, &VaeLosses::reconstruction, &VaeLosses::kl, &VaeLosses::velocity,
-                    &VaeLosses::foot_contact, &VaeLosses::bone_length})
-    EXPECT_NEAR((grouped.*term).item<double>(), (whole.*term).item<double>(), 1e-5);
-  EXPECT_EQ(grouped.frames.item<int64_t>(), 36);
-  EXPECT_EQ(grouped.samples.item<int64_t>(), B);
-  EXPECT_EQ(grouped.planted.item<double>(), whole.planted.item<double>());
-  double largest = 0.0, worst = 0.0;
-  for (size_t i = 0; i < whole_grads.size(); ++i) {
-    largest = std::max(largest, whole_grads[i].abs().max().item<double>());
-    worst = std::max(worst, max_abs_diff(whole_grads[i], grouped_grads[i]));
-  }
-  EXPECT_GT(largest, 0.0);
-  EXPECT_LT(worst, 1e-4 * largest);
-}
-
-TEST_F(MotionVaeTest, SplitByLengthGroupsShortestFirstAndCutsThePadding) {
-  auto x = torch::arange(5 * 8 * 2, torch::kFloat).view({5, 8, 2});
-  auto valid = torch::zeros({5, 8}, torch::kBool);
-  const std::vector<int64_t> lengths = {8, 2, 5, 3, 6};
-  for (int64_t b = 0; b < 5; ++b) valid[b].slice(0, 0, lengths[b]).fill_(true);
-  auto groups = split_by_length(x, valid, 2);
-  ASSERT_EQ(groups.size(), 2u);
-  // Sorted lengths 2, 3 | 5, 6, 8: rows 1, 3 then 2, 4, 0.
-  EXPECT_EQ(groups[0].first.sizes(), (std::vector<int64_t>{2, 3, 2}));
-  EXPECT_EQ(groups[1].first.sizes(), (std::vector<int64_t>{3, 8, 2}));
-  EXPECT_TRUE(groups[0].first[0].equal(x[1].slice(0, 0, 3)));
-  EXPECT_TRUE(groups[0].first[1].equal(x[3].slice(0, 0, 3)));
-  EXPECT_TRUE(groups[1].first[2].equal(x[0]));
-  EXPECT_TRUE(groups[1].second[0].equal(valid[2]));
-  // More groups than rows: one row each. One group: the batch itself.
-  EXPECT_EQ(split_by_length(x, valid, 9).size(), 5u);
-  auto whole = split_by_length(x, valid, 1);
-  ASSERT_EQ(whole.size(), 1u);
-  EXPECT_TRUE(whole[0].first.is_same(x));
+  EXPECT_NEAR(l5.pose.item<double>(), 0.0, 1e-5);
 }
 
 TEST_F(MotionVaeTest, TinyVaeOverfitsAHandfulOfClips) {

@@ -346,8 +346,16 @@ TEST_F(TrainerTest, InitFromTakesTheUnlistedStagesFromAModel) {
   }
   bad = options("init_order");
   bad.init_from = model_path("straight");
-  bad.stages = {"pflow"};  // S-Flow reads P-Flow's text encoder: it cannot be copied over a new one
+  bad.stages = {"vae", "sflow"};  // P-Flow's text encoder would sit on the old VAE's latents
   EXPECT_THROW(train_model(bad), InvalidArgument);
+  // A retrained P-Flow: the source's S-Flow read the old text encoder, so it is left out.
+  TrainOptions pflow_only = options("init_pflow_only");
+  pflow_only.init_from = model_path("straight");
+  pflow_only.stages = {"pflow"};
+  ASSERT_TRUE(train_model(pflow_only).finished);
+  LoadedModel without_sflow = load_model(pflow_only.out);
+  EXPECT_EQ(without_sflow.metadata.training["completed"], (std::vector<std::string>{"vae", "pflow"}));
+  EXPECT_TRUE(same(*without_sflow.model->vae, *base.model->vae));
   bad = options("init_missing");
   bad.init_from = (root / "absent.umf").string();
   EXPECT_THROW(train_model(bad), DataError);

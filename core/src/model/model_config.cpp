@@ -10,7 +10,7 @@ namespace umf {
 #define UMF_CONFIG_FIELDS(X)                                                              \
   X(feature_dim) X(fps) X(max_frames) X(vae_hidden) X(vae_layers) X(vae_heads) X(vae_ff)  \
   X(vae_norm_first) X(vae_dropout) X(vae_frame_patch) X(latent_tokens) X(latent_dim) X(lambda_kl)            \
-  X(lambda_velocity) X(lambda_foot) X(lambda_bone) X(vocab_size) X(text_width)            \
+  X(lambda_velocity) X(lambda_foot) X(lambda_bone) X(lambda_pose) X(vocab_size) X(text_width)            \
   X(text_layers) X(text_heads) X(text_ff) X(text_max_len) X(flow_width) X(pflow_layers)   \
   X(sflow_layers) X(flow_heads) X(flow_ff) X(flow_dropout) X(num_datasets)                \
   X(adapter_width) X(adapter_layers) X(adapter_heads) X(max_agents) X(pyramid_stages)     \
@@ -28,6 +28,8 @@ void from_json(const nlohmann::json& j, UmfConfig& c) {
   // Files written before flow_text_tokens existed fed every text token to the flows.
   nlohmann::json filled = j;
   if (filled.is_object() && !filled.contains("flow_text_tokens")) filled["flow_text_tokens"] = true;
+  // Files written before lambda_pose existed were trained without it.
+  if (filled.is_object() && !filled.contains("lambda_pose")) filled["lambda_pose"] = 0.0;
 #define UMF_READ(f) filled.at(#f).get_to(c.f);
   UMF_CONFIG_FIELDS(UMF_READ)
 #undef UMF_READ

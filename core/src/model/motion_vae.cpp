@@ -116,11 +116,6 @@ torch::Tensor bone_lengths(const torch::Tensor& pos) {
   auto parent = pos.index_select(2, parents);
   return (child - parent).pow(2).sum(-1).add(1e-12).sqrt();
 }
-// Eq. 5: the reconstruction plus the weighted KL and geometric terms.
-torch::Tensor weighted_total(const VaeLosses& l, const UmfConfig& c) {
-  return l.reconstruction + c.lambda_kl * l.kl + c.lambda_velocity * l.velocity + c.lambda_foot * l.foot_contact +
-         c.lambda_bone * l.bone_length;
-}
 }  // namespace
 
 VaeLosses vae_loss(const VaeOutput& out, const torch::Tensor& x, const torch::Tensor& valid, const FeatureNorm& norm,
@@ -144,62 +139,18 @@ VaeLosses vae_loss(const VaeOutput& out, const torch::Tensor& x, const torch::Te
   // Foot joints in contact order (left ankle, left foot, right ankle, right foot).
   auto feet = torch::tensor({int64_t{kLeftAnkle}, int64_t{kLeftFoot}, int64_t{kRightAnkle}, int64_t{kRightFoot}});
   auto contact = target.slice(2, kContactsOffset, kContactsOffset + 4).slice(1, 0, T - 1).gt(0.5).to(x.dtype());
-  auto planted = contact * pair_w.view({B, T - 1, 1});
   auto foot_speed = dpos.index_select(2, feet).abs().sum(-1);  // [B, T-1, 4]
-  l.foot_contact = masked_mean(foot_speed, planted);
+  l.foot_contact = masked_mean(foot_speed, contact * pair_w.view({B, T - 1, 1}));
 
   l.bone_length = masked_mean((bone_lengths(pos) - bone_lengths(target_pos)).abs(), w);
-  l.total = weighted_total(l, c);
-  l.frames = w.sum();
-  l.frame_pairs = pair_w.sum();
-  l.planted = planted.sum();
-  l.samples = torch::full({}, static_cast<double>(B), x.options());
+  // The reconstruction weighs each feature by its spread over the corpus, and
+  // global positions spread over metres of travel: an arm held out 40 cm costs
+  // it little. This term measures the pose itself (the pelvis row is 0).
+  auto pelvis = pos.slice(2, 0, 1), target_pelvis = target_pos.slice(2, 0, 1);
+  l.pose = masked_mean(((pos - pelvis) - (target_pos - target_pelvis)).abs(), w.view({B, T, 1, 1}));
+  l.total = l.reconstruction + c.lambda_kl * l.kl + c.lambda_velocity * l.velocity + c.lambda_foot * l.foot_contact +
+            c.lambda_bone * l.bone_length + c.lambda_pose * l.pose;
   return l;
-}
-
-VaeLosses combine_vae_losses(const std::vector<VaeLosses>& parts, const UmfConfig& c) {
-  if (parts.empty()) throw InvalidArgument("combine_vae_losses: no parts");
-  if (parts.size() == 1) return parts[0];
-  using Term = torch::Tensor VaeLosses::*;
-  auto sum_of = [&](Term count) {
-    torch::Tensor total = parts[0].*count;
-    for (size_t i = 1; i < parts.size(); ++i) total = total + parts[i].*count;
-    return total;
-  };
-  // A part with nothing to average (no planted feet, one frame) has mean 0 and weight 0.
-  auto combine = [&](Term mean, Term count) {
-    torch::Tensor weighted = parts[0].*mean * (parts[0].*count);
-    for (size_t i = 1; i < parts.size(); ++i) weighted = weighted + parts[i].*mean * (parts[i].*count);
-    return weighted / sum_of(count).clamp_min(1.0);
-  };
-  VaeLosses l;
-  l.reconstruction = combine(&VaeLosses::reconstruction, &VaeLosses::frames);
-  l.kl = combine(&VaeLosses::kl, &VaeLosses::samples);
-  l.velocity = combine(&VaeLosses::velocity, &VaeLosses::frame_pairs);
-  l.foot_contact = combine(&VaeLosses::foot_contact, &VaeLosses::planted);
-  l.bone_length = combine(&VaeLosses::bone_length, &VaeLosses::frames);
-  l.total = weighted_total(l, c);
-  for (Term count : {&VaeLosses::frames, &VaeLosses::frame_pairs, &VaeLosses::planted, &VaeLosses::samples})
-    l.*count = sum_of(count);
-  return l;
-}
-
-std::vector<std::pair<torch::Tensor, torch::Tensor>> split_by_length(const torch::Tensor& x, const torch::Tensor& valid,
-                                                                     int parts) {
-  // x: [B, T, D], valid: [B, T] -> groups [b, t, D], [b, t]
-  const int64_t B = x.size(0);
-  if (parts <= 1 || B < 2 || !valid.defined()) return {{x, valid}};
-  auto lengths = valid.to(torch::kLong).sum(1);
-  auto order = std::get<1>(lengths.sort(/*stable=*/true, /*dim=*/0, /*descending=*/false));
-  const int64_t groups = std::min<int64_t>(parts, B);
-  std::vector<std::pair<torch::Tensor, torch::Tensor>> out;
-  for (int64_t g = 0; g < groups; ++g) {
-    const int64_t begin = B * g / groups, end = B * (g + 1) / groups;
-    auto rows = order.slice(0, begin, end);
-    const int64_t longest = std::max<int64_t>(1, lengths.index_select(0, rows).max().item<int64_t>());
-    out.emplace_back(x.index_select(0, rows).narrow(1, 0, longest), valid.index_select(0, rows).narrow(1, 0, longest));
-  }
-  return out;
 }
 
 }  // namespace umf

@@ -321,8 +321,9 @@ void copy_stage_weights(const std::string& stage, const LoadedModel& init, UmfMo
 // and with --warm-start the starting weights of the listed ones too.
 // Later stages are trained on what earlier ones give (the VAE's latents,
 // P-Flow's text encoder), so only stages after every retrained one may be
-// retrained: copying S-Flow while P-Flow retrains is refused (a later stage
-// the source lacks is simply not trained).
+// retrained: copying S-Flow between a retrained P-Flow and a retrained VAE
+// is refused. Stages after the last listed one are left out of the result:
+// retraining the VAE of a finished model gives a VAE, not stale flows.
 void initialise_from_model(const TrainOptions& o, const LoadedModel& init, RunState& state, UmfModel& model) {
   auto listed = [&](const std::string& s) { return std::find(o.stages.begin(), o.stages.end(), s) != o.stages.end(); };
   std::vector<std::string> source_done;
@@ -342,7 +343,7 @@ void initialise_from_model(const TrainOptions& o, const LoadedModel& init, RunSt
       copy_stage_weights(stage, init, model);
       continue;
     }
-    if (i > last_listed && !in_source) continue;  // the run ends before it, and there is nothing to carry over
+    if (i > last_listed) continue;  // the run ends before it
     if (retrained_before)
       throw InvalidArgument("--init-from: the " + stage + " stage depends on a stage this run retrains; list it in --stages too");
     if (!in_source)
@@ -445,6 +446,7 @@ UmfConfig geometric_warmup(const UmfConfig& config, int step, int total, std::pa
   c.lambda_velocity *= ramp;
   c.lambda_foot *= ramp;
   c.lambda_bone *= ramp;
+  c.lambda_pose *= ramp;
   return c;
 }
 
@@ -482,7 +484,6 @@ TrainSummary train_model(const TrainOptions& o) {
     throw InvalidArgument(checkpoint + " exists: pass --resume to continue it, or choose another work folder");
   if (o.resume && !fs::exists(checkpoint)) throw InvalidArgument(checkpoint + " does not exist: nothing to resume");
   if (o.warm_start && o.init_from.empty()) throw InvalidArgument("--warm-start needs --init-from: the model to start from");
-  if (o.vae_length_groups < 1) throw InvalidArgument("--vae-length-groups must be at least 1");
   if (o.threads > 0) torch::set_num_threads(o.threads);
   keep_training_buffers_on_the_heap();
 
@@ -504,8 +505,6 @@ TrainSummary train_model(const TrainOptions& o) {
                                {"clips", corpus.captions.size()},
                                {"sequences", corpus.sequences.size()},
                                {"seed", o.seed}};
-    const bool trains_vae = std::find(o.stages.begin(), o.stages.end(), "vae") != o.stages.end();
-    if (trains_vae && o.vae_length_groups > 1) state.metadata.training["vae_length_groups"] = o.vae_length_groups;
   }
   const UmfConfig& config = state.metadata.config;
   torch::manual_seed(o.seed);  // the initial weights come from the seed too
@@ -521,8 +520,6 @@ TrainSummary train_model(const TrainOptions& o) {
   auto is_done = [&](const std::string& s) {
     return std::find(state.completed.begin(), state.completed.end(), s) != state.completed.end();
   };
-  // From the run's record, so that --resume keeps what the run started with.
-  const int vae_length_groups = state.metadata.training.value("vae_length_groups", 1);
   torch::Tensor latents;  // [sequences, p, r], normalised by the latent statistics
   auto ensure_latents = [&]() {
     if (latents.defined()) return;
@@ -569,7 +566,7 @@ TrainSummary train_model(const TrainOptions& o) {
     if (stage != "vae") ensure_latents();
 
     std::vector<std::string> columns =
-        stage == "vae" ? std::vector<std::string>{"total", "reconstruction", "kl", "velocity", "foot_contact", "bone_length"}
+        stage == "vae" ? std::vector<std::string>{"total", "reconstruction", "kl", "velocity", "foot_contact", "bone_length", "pose"}
         : stage == "pflow" ? std::vector<std::string>{"total", "stage"}
                            : std::vector<std::string>{"total", "transformation", "reconstruction"};
     LossLog log((fs::path(o.work_dir) / ("loss_" + stage + ".csv")).string(), columns, start_step - 1);
@@ -605,13 +602,11 @@ TrainSummary train_model(const TrainOptions& o) {
       if (stage == "vae") {
         auto [x, valid] = vae_batch(corpus, o.vae_batch, o.min_frames, config.max_frames, rng);
         const UmfConfig weights = geometric_warmup(config, step, total, vae_warmup);
-        std::vector<VaeLosses> parts;
-        for (const auto& [xg, valid_g] : split_by_length(x, valid, vae_length_groups))
-          parts.push_back(vae_loss(model->vae->forward(xg, valid_g, gen), xg, valid_g, norm, weights));
-        auto l = combine_vae_losses(parts, weights);
+        auto l = vae_loss(model->vae->forward(x, valid, gen), x, valid, norm, weights);
         loss = l.total;
         values = {l.total.item<double>(),        l.reconstruction.item<double>(), l.kl.item<double>(),
-                  l.velocity.item<double>(),     l.foot_contact.item<double>(),   l.bone_length.item<double>()};
+                  l.velocity.item<double>(),     l.foot_contact.item<double>(),   l.bone_length.item<double>(),
+                  l.pose.item<double>()};
       } else if (stage == "pflow") {
         std::uniform_int_distribution<int64_t> pick(0, static_cast<int64_t>(corpus.sequences.size()) - 1);
         std::vector<int64_t> idx(o.flow_batch);

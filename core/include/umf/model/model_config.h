@@ -33,6 +33,7 @@ struct UmfConfig {
   double lambda_velocity = 1.0;   // L1, metres per frame
   double lambda_foot = 1.0;       // L1, metres per frame, planted feet
   double lambda_bone = 1.0;       // L1, metres
+  double lambda_pose = 0.0;       // L1, metres, joints relative to the pelvis (not in the paper)
 
   // ---- text encoder (word-level, trained by the project)
   int vocab_size = 2048;

@@ -64,29 +64,13 @@ struct VaeLosses {
   torch::Tensor velocity;        // L1 between position differences and the velocity block (metres)
   torch::Tensor foot_contact;    // L1 foot-joint speed where the target's contacts say planted (metres)
   torch::Tensor bone_length;     // L1 between decoded and target bone lengths (metres)
+  torch::Tensor pose;            // L1 between decoded and target joints relative to the pelvis (metres)
   torch::Tensor total;
-  // What each mean runs over, so that the losses of parts of a batch combine
-  // into the loss of the whole: valid frames (reconstruction, bone lengths),
-  // pairs of valid frames (velocity), planted foot entries (foot contact) and
-  // samples (KL).
-  torch::Tensor frames, frame_pairs, planted, samples;
 };
 
 // out: the VAE's output for target x ([B, T, 262], normalised), valid [B, T] or undefined.
 // The geometric terms are computed on de-normalised values.
 VaeLosses vae_loss(const VaeOutput& out, const torch::Tensor& x, const torch::Tensor& valid, const FeatureNorm& norm,
                    const UmfConfig& config);
-
-// The loss of a batch from the losses of its parts (each from vae_loss):
-// every term is its parts' means weighted by what they run over, so the
-// result equals vae_loss on the whole batch. One part is returned as it is.
-VaeLosses combine_vae_losses(const std::vector<VaeLosses>& parts, const UmfConfig& config);
-
-// Splits a padded batch (x [B, T, D], valid [B, T], each row's valid frames
-// first) into at most `parts` groups of similar length, shortest first, each
-// cut to its own longest window: the padding the VAE would otherwise run on
-// is mostly gone. With parts <= 1 the batch comes back whole and unchanged.
-std::vector<std::pair<torch::Tensor, torch::Tensor>> split_by_length(const torch::Tensor& x, const torch::Tensor& valid,
-                                                                     int parts);
 
 }  // namespace umf

@@ -44,12 +44,6 @@ struct TrainOptions {
   double weight_decay = 0.01;
   int warmup_steps = 200;
   int min_frames = 40;       // shortest VAE training window
-  // Each VAE batch runs as this many groups of similar window length, so
-  // that short windows are not padded to the longest: the same loss as the
-  // whole batch (only the noise draws differ), less work (docs/RESULTS.md,
-  // "Training speed"). 1 runs the batch whole, as the embedded model was
-  // trained. A resumed run keeps the value it started with.
-  int vae_length_groups = 1;
   // Fractions of the VAE steps: geometric loss terms off before the first,
   // ramped linearly to full weight by the second.
   std::pair<double, double> vae_geometric_warmup = {0.15, 0.35};

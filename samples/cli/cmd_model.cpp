@@ -63,7 +63,9 @@ void add_model_commands(CLI::App& app) {
                           {"hand_contact_clips", r.hand_contact_clips},
                           {"hand_contact_kept", r.hand_contact_kept},
                           {"hand_contact_real_m", r.hand_contact_real_m},
-                          {"hand_contact_decoded_m", r.hand_contact_decoded_m}};
+                          {"hand_contact_decoded_m", r.hand_contact_decoded_m},
+                          {"hand_contact_wrist_pose_error_m", r.hand_contact_wrist_pose_error_m},
+                          {"hand_contact_pelvis_error_m", r.hand_contact_pelvis_error_m}};
     std::cout << out.dump(2) << "\n";
   });
 

@@ -509,6 +509,12 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
     }
     if (contacts > 0) {
       EXPECT_NEAR(r.hand_contact_real_m, closest_sum / contacts, 1e-5) << data_set;
+      // Each decoded wrist is off by its pelvis's error plus its reach's, so the
+      // decoded closest approach is at most the real one plus both people's errors.
+      EXPECT_GT(r.hand_contact_wrist_pose_error_m, 0.0);
+      EXPECT_GT(r.hand_contact_pelvis_error_m, 0.0);
+      EXPECT_LE(r.hand_contact_decoded_m,
+                r.hand_contact_real_m + 2.0 * (r.hand_contact_wrist_pose_error_m + r.hand_contact_pelvis_error_m) + 1e-5);
     }
     all_walks += walks;
     all_contacts += contacts;

@@ -51,9 +51,9 @@ double ankle_lift(const torch::Tensor& pos) {
 double contact_share(const torch::Tensor& f) {
   return f.slice(2, kContactsOffset, kFeatureDim).gt(0.5).to(torch::kFloat).mean().item<double>();
 }
-// a, b: [1, T, 22, 3] -> closest approach of the two right wrists
-double right_wrists_closest(const torch::Tensor& a, const torch::Tensor& b) {
-  return (a.select(2, kRightWrist) - b.select(2, kRightWrist)).norm(2, -1).min().item<double>();
+// a, b: [1, T, 22, 3] -> [T] distance between the two right wrists
+torch::Tensor right_wrists_distance(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a.select(2, kRightWrist) - b.select(2, kRightWrist)).norm(2, -1)[0];
 }
 // a, b: [1, T, 22, 3] -> [T] distance between the two pelvises
 torch::Tensor pelvis_distance(const torch::Tensor& a, const torch::Tensor& b) {
@@ -131,12 +131,20 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
       auto p2 = positions(second.decoded), q2 = positions(second.real);
       ++r.pair_clips;
       r.pelvis_distance_error_m += (pelvis_distance(p, p2) - pelvis_distance(q, q2)).abs().mean().item<double>();
-      if (const double closest = right_wrists_closest(q, q2); closest < kHandContact) {
-        const double decoded_closest = right_wrists_closest(p, p2);
+      const auto real_wrists = right_wrists_distance(q, q2);
+      if (const double closest = real_wrists.min().item<double>(); closest < kHandContact) {
+        const double decoded_closest = right_wrists_distance(p, p2).min().item<double>();
         ++r.hand_contact_clips;
         r.hand_contact_kept += decoded_closest < kHandContact;
         r.hand_contact_real_m += closest;
         r.hand_contact_decoded_m += decoded_closest;
+        const int64_t t = real_wrists.argmin().item<int64_t>();
+        for (const auto& [decoded_pos, real_pos] : {std::pair{p, q}, std::pair{p2, q2}}) {
+          auto at = [&](const torch::Tensor& pos, int joint) { return pos[0][t][joint]; };
+          auto reach = [&](const torch::Tensor& pos) { return at(pos, kRightWrist) - at(pos, 0); };
+          r.hand_contact_wrist_pose_error_m += 0.5 * (reach(decoded_pos) - reach(real_pos)).norm().item<double>();
+          r.hand_contact_pelvis_error_m += 0.5 * (at(decoded_pos, 0) - at(real_pos, 0)).norm().item<double>();
+        }
       }
     }
     // The neighbour's latent decoded at this clip's length: as good as the
@@ -160,6 +168,8 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
   if (r.hand_contact_clips > 0) {
     r.hand_contact_real_m /= r.hand_contact_clips;
     r.hand_contact_decoded_m /= r.hand_contact_clips;
+    r.hand_contact_wrist_pose_error_m /= r.hand_contact_clips;
+    r.hand_contact_pelvis_error_m /= r.hand_contact_clips;
   }
   return r;
 }

@@ -48,6 +48,10 @@ struct VaeCheckReport {
   double pelvis_distance_error_m = 0.0;
   int hand_contact_clips = 0, hand_contact_kept = 0;
   double hand_contact_real_m = 0.0, hand_contact_decoded_m = 0.0;
+  // Why a contact is missed, at the frame where the real wrists are closest
+  // (mean over both people): the decoded right wrist's error relative to its
+  // own pelvis (the arm's reach) and the decoded pelvis's error (the placement).
+  double hand_contact_wrist_pose_error_m = 0.0, hand_contact_pelvis_error_m = 0.0;
 };
 
 // Throws DataError for a bad model file or data folder, InvalidArgument when

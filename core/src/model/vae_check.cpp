@@ -140,10 +140,9 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
         r.hand_contact_decoded_m += decoded_closest;
         const int64_t t = real_wrists.argmin().item<int64_t>();
         for (const auto& [decoded_pos, real_pos] : {std::pair{p, q}, std::pair{p2, q2}}) {
-          auto at = [&](const torch::Tensor& pos, int joint) { return pos[0][t][joint]; };
-          auto reach = [&](const torch::Tensor& pos) { return at(pos, kRightWrist) - at(pos, 0); };
-          r.hand_contact_wrist_pose_error_m += 0.5 * (reach(decoded_pos) - reach(real_pos)).norm().item<double>();
-          r.hand_contact_pelvis_error_m += 0.5 * (at(decoded_pos, 0) - at(real_pos, 0)).norm().item<double>();
+          auto reach_error = rel(decoded_pos)[0][t][kRightWrist] - rel(real_pos)[0][t][kRightWrist];
+          r.hand_contact_wrist_pose_error_m += 0.5 * reach_error.norm().item<double>();
+          r.hand_contact_pelvis_error_m += 0.5 * (decoded_pos[0][t][0] - real_pos[0][t][0]).norm().item<double>();
         }
       }
     }

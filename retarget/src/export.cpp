@@ -70,6 +70,7 @@ RotationMotion export_motion(const AgentMotion& agent, const ExportOptions& o) {
   SolveOptions solve;
   solve.hints = agent.rotations;
   solve.smoothing = o.smoothing;
+  solve.reach_limb_ends = true;
   RotationMotion motion = solve_rotations(agent.joints, skeleton, solve);
   if (o.lock_feet) lock_feet(motion, agent.contacts);
   return motion;

@@ -118,20 +118,8 @@ void lock_leg(const Skeleton& skeleton, const Leg& leg, const JointPositions& p,
   ankle_goal.y += lift;
   foot_goal.y += lift;
 
-  // The bend plane: the knee's own where it is clearly bent forward, else the
-  // hip's hinge axis.
-  glm::vec3 thigh = knee - hip, shin = ankle - knee;
-  glm::vec3 hinge = g[leg.hip] * limb_bend_normal(skeleton, leg.hip);
-  glm::vec3 bend = glm::cross(thigh, shin);
-  float sin_bend = glm::length(bend) / (l1 * l2);
-  float w = smooth01((sin_bend - 0.01f) / 0.07f);
-  if (w > 0.0f) {
-    // As in the solver: a slight bend against the hinge is an overstretched
-    // leg, a clear one is the knee's own plane.
-    bend = glm::normalize(bend);
-    w *= std::max(smooth01((glm::dot(bend, hinge) + 0.5f) / 0.5f), smooth01((sin_bend - 0.15f) / 0.2f));
-  }
-  glm::vec3 normal = w > 0.0f ? glm::normalize(w * bend + (1.0f - w) * hinge) : hinge;
+  // The bend plane: the knee's own where it is clearly bent, else the hip's hinge axis.
+  const glm::vec3 normal = limb_plane_normal(skeleton, leg.hip, g[leg.hip], knee - hip, ankle - knee);
 
   glm::vec3 to_goal = ankle_goal - hip;
   float reach = glm::length(to_goal);
@@ -146,23 +134,9 @@ void lock_leg(const Skeleton& skeleton, const Leg& leg, const JointPositions& p,
     float eased = knee_free + soft * (1.0f - std::exp(-(reach - knee_free) / soft));
     reach = glm::mix(reach, eased, std::max(ankle_weight, foot_weight));
   }
-  reach = std::clamp(reach, std::abs(l1 - l2) + 1e-4f, full * 0.99999f);
-  float cos_a = std::clamp((l1 * l1 + reach * reach - l2 * l2) / (2.0f * l1 * reach), -1.0f, 1.0f);
-  float sin_a = std::sqrt(std::max(0.0f, 1.0f - cos_a * cos_a));
-  glm::vec3 plane_normal = normal - glm::dot(normal, dir) * dir;
-  if (!usable(plane_normal))
-    plane_normal = glm::cross(dir, std::abs(dir.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0));
-  plane_normal = glm::normalize(plane_normal);
-  // cross(thigh, shin) along the plane normal puts the knee on this side.
-  glm::vec3 knee_side = glm::cross(dir, plane_normal);
-  glm::vec3 new_knee = hip + l1 * (cos_a * dir + sin_a * knee_side);
-
-  glm::quat hip_global =
-      glm::normalize(rotation_between_frames(thigh, normal, new_knee - hip, plane_normal) * g[leg.hip]);
-  glm::quat knee_global = glm::normalize(hip_global * local[leg.knee]);
-  const glm::vec3 ankle_end = hip + reach * dir;  // the goal, or as near as the leg reaches
-  knee_global = glm::normalize(shortest_rotation(knee_global * o[leg.ankle], ankle_end - new_knee) * knee_global);
-  glm::vec3 new_ankle = new_knee + knee_global * o[leg.ankle];
+  const LimbAim aim = aim_two_bone_limb(skeleton, leg.hip, knee - hip, g[leg.hip], local[leg.knee], dir, reach, normal);
+  const glm::quat hip_global = aim.root_global, knee_global = aim.mid_global;
+  glm::vec3 new_ankle = hip + hip_global * o[leg.knee] + knee_global * o[leg.ankle];
   glm::quat ankle_global = g[leg.ankle];
   glm::vec3 foot_dir = foot_goal - new_ankle;
   if (usable(foot_dir))

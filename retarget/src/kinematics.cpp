@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_access.hpp>
@@ -80,6 +81,54 @@ float smooth01(float x) {
   x = std::clamp(x, 0.0f, 1.0f);
   return x * x * (3.0f - 2.0f * x);
 }
+
+// The middle and end joints of the limb rooted at a hip or shoulder.
+std::pair<int, int> limb_chain(int limb_root) {
+  const int step = limb_root == kLeftHip || limb_root == kRightHip ? 3 : 2;
+  return {limb_root + step, limb_root + 2 * step};
+}
+
+}  // namespace
+
+glm::vec3 limb_plane_normal(const Skeleton& skeleton, int limb_root, const glm::quat& root_global,
+                            const glm::vec3& upper, const glm::vec3& lower) {
+  const glm::vec3 hinge = root_global * limb_bend_normal(skeleton, limb_root);
+  glm::vec3 bend = glm::cross(upper, lower);
+  const float lengths = glm::length(upper) * glm::length(lower);
+  const float sin_bend = lengths > 1e-12f ? glm::length(bend) / lengths : 0.0f;
+  float w = smooth01((sin_bend - 0.01f) / 0.07f);
+  if (w > 0.0f) {
+    bend = glm::normalize(bend);
+    w *= std::max(smooth01((glm::dot(bend, hinge) + 0.5f) / 0.5f), smooth01((sin_bend - 0.15f) / 0.2f));
+  }
+  return w > 0.0f ? glm::normalize(w * bend + (1.0f - w) * hinge) : hinge;
+}
+
+LimbAim aim_two_bone_limb(const Skeleton& skeleton, int limb_root, const glm::vec3& upper,
+                          const glm::quat& root_global, const glm::quat& mid_local, const glm::vec3& dir,
+                          float reach, const glm::vec3& normal) {
+  const auto [mid, end] = limb_chain(limb_root);
+  const auto& o = skeleton.offsets;
+  const float l1 = glm::length(o[mid]), l2 = glm::length(o[end]);
+  reach = std::clamp(reach, std::abs(l1 - l2) + 1e-4f, (l1 + l2) * 0.99999f);
+  const float cos_a = std::clamp((l1 * l1 + reach * reach - l2 * l2) / (2.0f * l1 * reach), -1.0f, 1.0f);
+  const float sin_a = std::sqrt(std::max(0.0f, 1.0f - cos_a * cos_a));
+  glm::vec3 plane_normal = normal - glm::dot(normal, dir) * dir;
+  if (!usable(plane_normal))
+    plane_normal = glm::cross(dir, std::abs(dir.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0));
+  plane_normal = glm::normalize(plane_normal);
+  // cross(upper, lower) along the plane normal puts the middle joint on this side.
+  const glm::vec3 mid_side = glm::cross(dir, plane_normal);
+  const glm::vec3 new_upper = l1 * (cos_a * dir + sin_a * mid_side);
+  LimbAim aim;
+  aim.root_global = glm::normalize(rotation_between_frames(upper, normal, new_upper, plane_normal) * root_global);
+  aim.mid_global = glm::normalize(aim.root_global * mid_local);
+  aim.mid_global =
+      glm::normalize(shortest_rotation(aim.mid_global * o[end], reach * dir - new_upper) * aim.mid_global);
+  return aim;
+}
+
+namespace {
 
 // The one child whose direction a joint's rotation sets; -1 for leaves and
 // for the pelvis and chest, which are fitted to all of their children.
@@ -166,10 +215,45 @@ glm::quat level_about_axis(const glm::quat& g, const glm::vec3& axis, const glm:
   return glm::normalize(glm::angleAxis(weight * wrap_angle(angle), axis) * g);
 }
 
+// How much of a limb's length its end eases over into full extension when
+// reach_limb_ends pulls it towards a joint beyond the limb's reach.
+constexpr float kLimbSoftReach = 0.02f;
+
+// reach_limb_ends for one limb of a solved frame (q: its joints, g: its
+// global rotations): two-bone IK onto the observed end joint p[end]. Past
+// the farther of where aiming put the end and the soft zone's start, the
+// pull eases out before full extension, so a limb the observed joints
+// stretch does not snap straight. The end keeps its global rotation; an ankle
+// is turned back onto the observed foot joint.
+void reach_limb_end(int root, const JointPositions& p, const Skeleton& skeleton, const JointPositions& q,
+                    std::array<glm::quat, kNumJoints>& g) {
+  const auto [mid, end] = limb_chain(root);
+  const auto& o = skeleton.offsets;
+  const glm::vec3 to_end = p[end] - q[root];
+  float reach = glm::length(to_end);
+  if (!(reach > 1e-6f)) return;
+  const float full = glm::length(o[mid]) + glm::length(o[end]);
+  const float ease_from = std::max(glm::length(q[end] - q[root]), (1.0f - kLimbSoftReach) * full);
+  const float room = full - ease_from;
+  if (reach > ease_from) reach = room > 1e-6f ? ease_from + room * (1.0f - std::exp(-(reach - ease_from) / room)) : ease_from;
+  const glm::vec3 upper = q[mid] - q[root], lower = q[end] - q[mid];
+  const glm::vec3 normal = limb_plane_normal(skeleton, root, g[root], upper, lower);
+  const glm::quat mid_local = glm::inverse(g[root]) * g[mid];
+  const LimbAim aim = aim_two_bone_limb(skeleton, root, upper, g[root], mid_local, to_end / glm::length(to_end), reach, normal);
+  g[root] = aim.root_global;
+  g[mid] = aim.mid_global;
+  if (root == kLeftHip || root == kRightHip) {
+    const int foot = end + 3;
+    const glm::vec3 new_end = q[root] + aim.root_global * o[mid] + aim.mid_global * o[end];
+    const glm::vec3 to_foot = p[foot] - new_end;
+    if (usable(to_foot)) g[end] = glm::normalize(shortest_rotation(g[end] * o[foot], to_foot) * g[end]);
+  }
+}
+
 // Local rotations of one frame. `hint` (may be null) supplies what positions
 // leave open; positions win wherever they determine a rotation.
 JointRotations solve_frame(const JointPositions& p, const Skeleton& skeleton, const JointRotations* hint,
-                           bool level_feet) {
+                           bool level_feet, bool reach_limb_ends = false) {
   const auto& o = skeleton.offsets;
   const auto& parents = smpl_parents();
   const auto& aim = aimed_child();
@@ -233,6 +317,8 @@ JointRotations solve_frame(const JointPositions& p, const Skeleton& skeleton, co
     }
     g[j] = aimed;
   }
+  if (reach_limb_ends)
+    for (int root : {kLeftHip, kRightHip, kLeftShoulder, kRightShoulder}) reach_limb_end(root, p, skeleton, q, g);
 
   JointRotations local{};
   local[0] = g[0];
@@ -396,7 +482,8 @@ RotationMotion solve_rotations(const JointMotion& joints, const Skeleton& skelet
   for (int t = 0; t < frames; ++t) {
     out.root_positions.push_back(joints.frames[t][kPelvis]);
     out.rotations.push_back(
-        solve_frame(joints.frames[t], skeleton, hints.empty() ? nullptr : &hints[t], options.level_feet));
+        solve_frame(joints.frames[t], skeleton, hints.empty() ? nullptr : &hints[t], options.level_feet,
+                    options.reach_limb_ends));
   }
   align_hemispheres(out.rotations);
   smooth_motion(out, options.smoothing);

@@ -297,6 +297,98 @@ TEST(SolveRotations, HintsFixLeafJoints) {
   EXPECT_LT(hinted.percentile(0.95), 11.0);
 }
 
+constexpr int kLimbEnds[4] = {kLeftAnkle, kRightAnkle, kLeftWrist, kRightWrist};
+constexpr int kLimbMiddles[4] = {kLeftKnee, kRightKnee, kLeftElbow, kRightElbow};
+
+SolveOptions reaching() {
+  SolveOptions o = unsmoothed();
+  o.reach_limb_ends = true;
+  return o;
+}
+
+// Errors (m) of the limb ends (ankles, wrists) against the observed joints.
+void add_limb_end_errors(const JointMotion& observed, const JointMotion& solved, Stats& s) {
+  for (size_t t = 0; t < observed.frames.size(); ++t)
+    for (int j : kLimbEnds) s.values.push_back(glm::length(observed.frames[t][j] - solved.frames[t][j]));
+}
+
+TEST(SolveRotations, ReachingLimbEndsKeepsExactJointsExact) {
+  Stats err;
+  for (const auto& truth : corpus_clips()) {
+    JointMotion joints = forward_kinematics(truth);
+    RotationMotion solved = solve_rotations(joints, truth.skeleton, reaching());
+    add_joint_errors(joints, forward_kinematics(solved), err);
+    EXPECT_LT(worst_bone_error(solved), 1e-5);
+    EXPECT_TRUE(hemispheres_continuous(solved));
+  }
+  std::printf("joint error with reach_limb_ends on exact bones: mean %.4f cm, max %.4f cm\n", 100 * err.mean(),
+              100 * err.max());
+  EXPECT_LT(err.mean(), 1e-4);
+  EXPECT_LT(err.max(), 1e-3);
+}
+
+// A model's joints on a true skeleton: every knee and elbow is displaced (a
+// smooth drift of up to ~8 cm), so the upper and lower bones stretch and
+// shrink while the ends stay where the limb can reach them. Aiming each bone
+// alone carries the length errors down to the ankles and wrists; reaching
+// puts them back where the joints are.
+TEST(SolveRotations, ReachingLimbEndsPutsAnklesAndWristsWhereStretchedJointsAre) {
+  Stats aimed, reached, middle_shift;
+  unsigned seed = 90;
+  for (size_t k = 0; k < 8; ++k) {
+    const auto& truth = corpus_clips()[k];
+    JointMotion joints = forward_kinematics(truth);
+    const JointMotion drifted = noisy_joints(joints, seed++, 0.0f, 0.04f);
+    for (int t = 0; t < joints.num_frames(); ++t)
+      for (int j : kLimbMiddles) joints.frames[t][j] = drifted.frames[t][j];
+    add_limb_end_errors(joints, forward_kinematics(solve_rotations(joints, truth.skeleton, unsmoothed())), aimed);
+    RotationMotion solved = solve_rotations(joints, truth.skeleton, reaching());
+    const JointMotion fk = forward_kinematics(solved);
+    add_limb_end_errors(joints, fk, reached);
+    EXPECT_LT(worst_bone_error(solved), 1e-5);
+    EXPECT_TRUE(hemispheres_continuous(solved));
+    // The knees and elbows go where the bones put them, near the displaced ones.
+    for (int t = 0; t < joints.num_frames(); ++t)
+      for (int j : kLimbMiddles) middle_shift.values.push_back(glm::length(fk.frames[t][j] - joints.frames[t][j]));
+  }
+  std::printf("ankle and wrist error with stretched limbs (cm): aimed mean %.2f p95 %.2f | reached mean %.3f p95 %.3f"
+              " max %.3f | knee and elbow shift mean %.2f\n",
+              100 * aimed.mean(), 100 * aimed.percentile(0.95), 100 * reached.mean(), 100 * reached.percentile(0.95),
+              100 * reached.max(), 100 * middle_shift.mean());
+  EXPECT_GT(aimed.mean(), 0.005);
+  EXPECT_LT(reached.percentile(0.95), 0.002);
+  EXPECT_LT(reached.mean(), 0.1 * aimed.mean());
+  EXPECT_LT(middle_shift.mean(), 0.08);
+}
+
+// Ends beyond the limb's reach (the observed leg and arm longer than the
+// skeleton's) are approached smoothly: no NaN, no pops, never past full length.
+TEST(SolveRotations, ReachingLimbEndsBeyondReachEasesWithoutPops) {
+  const auto& truth = corpus_clips()[0];
+  JointMotion joints = forward_kinematics(truth);
+  const JointMotion plain = forward_kinematics(solve_rotations(joints, truth.skeleton, unsmoothed()));
+  const int roots[4] = {kLeftHip, kRightHip, kLeftShoulder, kRightShoulder};
+  for (int t = 0; t < joints.num_frames(); ++t)
+    for (int i = 0; i < 4; ++i) {
+      const float stretch = 0.06f * (0.5f + 0.5f * std::sin(0.2f * t));  // 0 .. 6 cm too far
+      glm::vec3& end = joints.frames[t][kLimbEnds[i]];
+      end += stretch * glm::normalize(end - joints.frames[t][roots[i]]);
+    }
+  RotationMotion solved = solve_rotations(joints, truth.skeleton, reaching());
+  const JointMotion fk = forward_kinematics(solved);
+  EXPECT_LT(worst_bone_error(solved), 1e-5);
+  for (int t = 0; t < fk.num_frames(); ++t)
+    for (int i = 0; i < 4; ++i) {
+      const glm::vec3 end = fk.frames[t][kLimbEnds[i]];
+      ASSERT_TRUE(std::isfinite(end.x) && std::isfinite(end.y) && std::isfinite(end.z));
+      const int middle = kLimbMiddles[i];
+      const float full = truth.skeleton.bone_length(middle) + truth.skeleton.bone_length(kLimbEnds[i]);
+      EXPECT_LE(glm::length(end - fk.frames[t][roots[i]]), full + 1e-4f);
+    }
+  // A pop is a joint's per-frame step growing well beyond the plain solve's.
+  EXPECT_LT(max_added_jump(plain, fk), 0.02);
+}
+
 TEST(SolveRotations, SmoothingRemovesJitterWithoutLag) {
   Stats raw, smooth;
   double along = 0.0, speed = 0.0;

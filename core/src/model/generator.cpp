@@ -199,6 +199,7 @@ class ModelGenerator : public Generator {
     SolveOptions solve;
     solve.hints = agent.rotations;
     solve.smoothing = kGeneratedMotionSmoothing;
+    solve.reach_limb_ends = true;
     RotationMotion motion = solve_rotations(agent.joints, estimate_skeleton(agent.joints), solve);
     lift_above_floor(motion);
     lock_feet(motion, agent.contacts);

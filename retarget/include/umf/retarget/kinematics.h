@@ -72,6 +72,12 @@ struct SolveOptions {
   // Without hints, turn each ankle about its foot bone so that the foot's
   // left-right axis stays level (feet do not roll).
   bool level_feet = true;
+  // Put the ankles and wrists where the joints do, by two-bone IK of each leg
+  // and arm, instead of only aiming every bone at its child. With bones that
+  // stretch from frame to frame (a model's joints), aiming alone moves the end
+  // of a limb by the length errors above it: a kick's foot lands lower, a hand
+  // held out falls short. Ends beyond the limb's reach are approached softly.
+  bool reach_limb_ends = false;
 };
 
 // The full-motion solver: per-frame rotations as rotations_from_positions
@@ -91,6 +97,26 @@ glm::quat rotation_between_frames(const glm::vec3& rest_a, const glm::vec3& rest
 // Normal of the knee (limb_root = a hip) or elbow (a shoulder) bend plane,
 // cross(upper bone, lower bone), in the limb root's rest frame.
 glm::vec3 limb_bend_normal(const Skeleton& skeleton, int limb_root);
+
+// The world normal of a limb's bend plane from its current upper and lower
+// bones: their own plane where the limb is clearly bent, else the hinge of
+// the limb root's global rotation. A slight bend against the hinge is taken
+// for an overstretched limb, not a twist of more than 90 degrees.
+glm::vec3 limb_plane_normal(const Skeleton& skeleton, int limb_root, const glm::quat& root_global,
+                            const glm::vec3& upper, const glm::vec3& lower);
+
+// Analytic two-bone IK (hip-knee-ankle, shoulder-elbow-wrist): new global
+// rotations of the limb root and its middle joint that put the end joint
+// `reach` metres from the root along the unit direction `dir`, the middle
+// joint bent so that cross(upper, lower) points along `normal`. `upper` is the
+// current root-to-middle bone, `mid_local` the middle joint's local rotation,
+// kept before the lower bone is aimed. reach is clamped into what the limb spans.
+struct LimbAim {
+  glm::quat root_global, mid_global;
+};
+LimbAim aim_two_bone_limb(const Skeleton& skeleton, int limb_root, const glm::vec3& upper,
+                          const glm::quat& root_global, const glm::quat& mid_local, const glm::vec3& dir,
+                          float reach, const glm::vec3& normal);
 
 // Rotation about +Y turning the body's facing (from kFacingJoints) onto +Z.
 glm::quat facing_to_z(const JointPositions& joints);

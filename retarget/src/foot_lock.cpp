@@ -134,7 +134,8 @@ void lock_leg(const Skeleton& skeleton, const Leg& leg, const JointPositions& p,
     float eased = knee_free + soft * (1.0f - std::exp(-(reach - knee_free) / soft));
     reach = glm::mix(reach, eased, std::max(ankle_weight, foot_weight));
   }
-  const LimbAim aim = aim_two_bone_limb(skeleton, leg.hip, knee - hip, g[leg.hip], local[leg.knee], dir, reach, normal);
+  const LimbAim aim =
+      aim_two_bone_limb(skeleton, leg.hip, knee - hip, g[leg.hip], local[leg.knee], dir, reach, normal);
   const glm::quat hip_global = aim.root_global, knee_global = aim.mid_global;
   glm::vec3 new_ankle = hip + hip_global * o[leg.knee] + knee_global * o[leg.ankle];
   glm::quat ankle_global = g[leg.ankle];

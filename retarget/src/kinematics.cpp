@@ -235,11 +235,13 @@ void reach_limb_end(int root, const JointPositions& p, const Skeleton& skeleton,
   const float full = glm::length(o[mid]) + glm::length(o[end]);
   const float ease_from = std::max(glm::length(q[end] - q[root]), (1.0f - kLimbSoftReach) * full);
   const float room = full - ease_from;
-  if (reach > ease_from) reach = room > 1e-6f ? ease_from + room * (1.0f - std::exp(-(reach - ease_from) / room)) : ease_from;
+  if (reach > ease_from)
+    reach = room > 1e-6f ? ease_from + room * (1.0f - std::exp(-(reach - ease_from) / room)) : ease_from;
   const glm::vec3 upper = q[mid] - q[root], lower = q[end] - q[mid];
   const glm::vec3 normal = limb_plane_normal(skeleton, root, g[root], upper, lower);
   const glm::quat mid_local = glm::inverse(g[root]) * g[mid];
-  const LimbAim aim = aim_two_bone_limb(skeleton, root, upper, g[root], mid_local, to_end / glm::length(to_end), reach, normal);
+  const LimbAim aim =
+      aim_two_bone_limb(skeleton, root, upper, g[root], mid_local, glm::normalize(to_end), reach, normal);
   g[root] = aim.root_global;
   g[mid] = aim.mid_global;
   if (root == kLeftHip || root == kRightHip) {

@@ -28,6 +28,24 @@ float smooth01(float x) {
 
 bool usable(const glm::vec3& v) { return glm::length(v) > 1e-7f; }
 
+// The world normal of a limb's bend plane from its current upper and lower
+// bones: their own plane where the limb is clearly bent, else the hinge of
+// the limb root's global rotation. A slight bend against the hinge is taken
+// for an overstretched limb, not a twist of more than 90 degrees.
+glm::vec3 limb_plane_normal(const Skeleton& skeleton, int limb_root, const glm::quat& root_global,
+                            const glm::vec3& upper, const glm::vec3& lower) {
+  const glm::vec3 hinge = root_global * limb_bend_normal(skeleton, limb_root);
+  glm::vec3 bend = glm::cross(upper, lower);
+  const float lengths = glm::length(upper) * glm::length(lower);
+  const float sin_bend = lengths > 1e-12f ? glm::length(bend) / lengths : 0.0f;
+  float w = smooth01((sin_bend - 0.01f) / 0.07f);
+  if (w > 0.0f) {
+    bend = glm::normalize(bend);
+    w *= std::max(smooth01((glm::dot(bend, hinge) + 0.5f) / 0.5f), smooth01((sin_bend - 0.15f) / 0.2f));
+  }
+  return w > 0.0f ? glm::normalize(w * bend + (1.0f - w) * hinge) : hinge;
+}
+
 // How strongly one joint is held at each frame (0..1) and where it is wanted.
 struct ChannelLock {
   std::vector<float> weight;

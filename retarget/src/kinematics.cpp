@@ -90,20 +90,6 @@ std::pair<int, int> limb_chain(int limb_root) {
 
 }  // namespace
 
-glm::vec3 limb_plane_normal(const Skeleton& skeleton, int limb_root, const glm::quat& root_global,
-                            const glm::vec3& upper, const glm::vec3& lower) {
-  const glm::vec3 hinge = root_global * limb_bend_normal(skeleton, limb_root);
-  glm::vec3 bend = glm::cross(upper, lower);
-  const float lengths = glm::length(upper) * glm::length(lower);
-  const float sin_bend = lengths > 1e-12f ? glm::length(bend) / lengths : 0.0f;
-  float w = smooth01((sin_bend - 0.01f) / 0.07f);
-  if (w > 0.0f) {
-    bend = glm::normalize(bend);
-    w *= std::max(smooth01((glm::dot(bend, hinge) + 0.5f) / 0.5f), smooth01((sin_bend - 0.15f) / 0.2f));
-  }
-  return w > 0.0f ? glm::normalize(w * bend + (1.0f - w) * hinge) : hinge;
-}
-
 LimbAim aim_two_bone_limb(const Skeleton& skeleton, int limb_root, const glm::vec3& upper,
                           const glm::quat& root_global, const glm::quat& mid_local, const glm::vec3& dir,
                           float reach, const glm::vec3& normal) {
@@ -218,13 +204,19 @@ glm::quat level_about_axis(const glm::quat& g, const glm::vec3& axis, const glm:
 // How much of a limb's length its end eases over into full extension when
 // reach_limb_ends pulls it towards a joint beyond the limb's reach.
 constexpr float kLimbSoftReach = 0.02f;
+// How far a limb that must bend more than aiming bent it leans its middle
+// joint to the hinge's side, as a fraction of the extra bend (a straight
+// observed limb says nothing about the side).
+constexpr float kHingeLean = 0.5f;
 
 // reach_limb_ends for one limb of a solved frame (q: its joints, g: its
 // global rotations): two-bone IK onto the observed end joint p[end]. Past
 // the farther of where aiming put the end and the soft zone's start, the
 // pull eases out before full extension, so a limb the observed joints
-// stretch does not snap straight. The end keeps its global rotation; an ankle
-// is turned back onto the observed foot joint.
+// stretch does not snap straight. The middle joint takes the point of its
+// circle about the root-end axis nearest where aiming put it, so joints that
+// fit the skeleton stay exact. The end keeps its global rotation; an ankle is
+// turned back onto the observed foot joint.
 void reach_limb_end(int root, const JointPositions& p, const Skeleton& skeleton, const JointPositions& q,
                     std::array<glm::quat, kNumJoints>& g) {
   const auto [mid, end] = limb_chain(root);
@@ -232,16 +224,26 @@ void reach_limb_end(int root, const JointPositions& p, const Skeleton& skeleton,
   const glm::vec3 to_end = p[end] - q[root];
   float reach = glm::length(to_end);
   if (!(reach > 1e-6f)) return;
-  const float full = glm::length(o[mid]) + glm::length(o[end]);
+  const glm::vec3 dir = to_end / reach;
+  const float l1 = glm::length(o[mid]), l2 = glm::length(o[end]), full = l1 + l2;
   const float ease_from = std::max(glm::length(q[end] - q[root]), (1.0f - kLimbSoftReach) * full);
   const float room = full - ease_from;
   if (reach > ease_from)
     reach = room > 1e-6f ? ease_from + room * (1.0f - std::exp(-(reach - ease_from) / room)) : ease_from;
-  const glm::vec3 upper = q[mid] - q[root], lower = q[end] - q[mid];
-  const glm::vec3 normal = limb_plane_normal(skeleton, root, g[root], upper, lower);
+  reach = std::clamp(reach, std::abs(l1 - l2) + 1e-4f, full * 0.99999f);
+
+  const glm::vec3 upper = q[mid] - q[root];
+  glm::vec3 side = upper - glm::dot(upper, dir) * dir;
+  const float cos_a = std::clamp((l1 * l1 + reach * reach - l2 * l2) / (2.0f * l1 * reach), -1.0f, 1.0f);
+  const float radius = l1 * std::sqrt(std::max(0.0f, 1.0f - cos_a * cos_a));  // of the middle joint's circle
+  glm::vec3 hinge_side = glm::cross(dir, g[root] * limb_bend_normal(skeleton, root));
+  hinge_side -= glm::dot(hinge_side, dir) * dir;
+  if (usable(hinge_side))
+    side += kHingeLean * std::max(0.0f, radius - glm::length(side)) * glm::normalize(hinge_side);
+  if (!usable(side)) return;
+  const glm::vec3 normal = glm::normalize(glm::cross(side, dir));  // cross(dir, normal) is the side
   const glm::quat mid_local = glm::inverse(g[root]) * g[mid];
-  const LimbAim aim =
-      aim_two_bone_limb(skeleton, root, upper, g[root], mid_local, glm::normalize(to_end), reach, normal);
+  const LimbAim aim = aim_two_bone_limb(skeleton, root, upper, g[root], mid_local, dir, reach, normal);
   g[root] = aim.root_global;
   g[mid] = aim.mid_global;
   if (root == kLeftHip || root == kRightHip) {

@@ -312,9 +312,20 @@ void add_limb_end_errors(const JointMotion& observed, const JointMotion& solved,
     for (int j : kLimbEnds) s.values.push_back(glm::length(observed.frames[t][j] - solved.frames[t][j]));
 }
 
+// Also with every joint turned up to 20 degrees about a random axis, so knees
+// and elbows bend sideways and against their hinges: joints that fit the
+// skeleton are reached where they are, whatever the bend.
 TEST(SolveRotations, ReachingLimbEndsKeepsExactJointsExact) {
   Stats err;
-  for (const auto& truth : corpus_clips()) {
+  std::vector<RotationMotion> clips = corpus_clips();
+  std::mt19937 rng(5);
+  for (size_t k = 0; k < 8; ++k) {
+    RotationMotion bent = corpus_clips()[k];
+    for (auto& frame : bent.rotations)
+      for (int j = 1; j < kNumJoints; ++j) frame[j] = glm::normalize(frame[j] * random_rotation(rng, 0.35f));
+    clips.push_back(bent);
+  }
+  for (const auto& truth : clips) {
     JointMotion joints = forward_kinematics(truth);
     RotationMotion solved = solve_rotations(joints, truth.skeleton, reaching());
     add_joint_errors(joints, forward_kinematics(solved), err);

@@ -98,13 +98,6 @@ glm::quat rotation_between_frames(const glm::vec3& rest_a, const glm::vec3& rest
 // cross(upper bone, lower bone), in the limb root's rest frame.
 glm::vec3 limb_bend_normal(const Skeleton& skeleton, int limb_root);
 
-// The world normal of a limb's bend plane from its current upper and lower
-// bones: their own plane where the limb is clearly bent, else the hinge of
-// the limb root's global rotation. A slight bend against the hinge is taken
-// for an overstretched limb, not a twist of more than 90 degrees.
-glm::vec3 limb_plane_normal(const Skeleton& skeleton, int limb_root, const glm::quat& root_global,
-                            const glm::vec3& upper, const glm::vec3& lower);
-
 // Analytic two-bone IK (hip-knee-ankle, shoulder-elbow-wrist): new global
 // rotations of the limb root and its middle joint that put the end joint
 // `reach` metres from the root along the unit direction `dir`, the middle

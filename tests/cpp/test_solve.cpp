@@ -661,20 +661,23 @@ TEST(SolveAndLock, DISABLED_SolveBench) {
     a.contacts = foot_contacts(a.joints);
     agents.push_back(std::move(a));
   }
-  std::vector<double> ms;
-  for (int run = 0; run < 5; ++run) {
-    auto start = std::chrono::steady_clock::now();
-    for (const auto& a : agents) {
-      SolveOptions options;
-      options.hints = a.hints;
-      RotationMotion m = solve_rotations(a.joints, estimate_skeleton(a.joints), options);
-      lock_feet(m, a.contacts);
+  for (bool reach : {false, true}) {
+    std::vector<double> ms;
+    for (int run = 0; run < 5; ++run) {
+      auto start = std::chrono::steady_clock::now();
+      for (const auto& a : agents) {
+        SolveOptions options;
+        options.hints = a.hints;
+        options.reach_limb_ends = reach;  // as generate and the exporters solve
+        RotationMotion m = solve_rotations(a.joints, estimate_skeleton(a.joints), options);
+        lock_feet(m, a.contacts);
+      }
+      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
     }
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    std::sort(ms.begin(), ms.end());
+    std::printf("solve%s + lock feet, 10 agents x 300 frames, one thread: median %.2f ms (min %.2f, max %.2f)\n",
+                reach ? " with limb IK" : "", ms[2], ms[0], ms[4]);
   }
-  std::sort(ms.begin(), ms.end());
-  std::printf("solve + lock feet, 10 agents x 300 frames, one thread: median %.2f ms (min %.2f, max %.2f)\n", ms[2],
-              ms[0], ms[4]);
 }
 
 }  // namespace

@@ -88,6 +88,15 @@ std::pair<int, int> limb_chain(int limb_root) {
   return {limb_root + step, limb_root + 2 * step};
 }
 
+// The reach a two-bone limb can take (just short of full extension), and the
+// cosine of the angle between the upper bone and the root-to-end line there.
+float limb_reach_in_range(float l1, float l2, float reach) {
+  return std::clamp(reach, std::abs(l1 - l2) + 1e-4f, (l1 + l2) * 0.99999f);
+}
+float upper_bone_cosine(float l1, float l2, float reach) {
+  return std::clamp((l1 * l1 + reach * reach - l2 * l2) / (2.0f * l1 * reach), -1.0f, 1.0f);
+}
+
 }  // namespace
 
 LimbAim aim_two_bone_limb(const Skeleton& skeleton, int limb_root, const glm::vec3& upper,
@@ -96,8 +105,8 @@ LimbAim aim_two_bone_limb(const Skeleton& skeleton, int limb_root, const glm::ve
   const auto [mid, end] = limb_chain(limb_root);
   const auto& o = skeleton.offsets;
   const float l1 = glm::length(o[mid]), l2 = glm::length(o[end]);
-  reach = std::clamp(reach, std::abs(l1 - l2) + 1e-4f, (l1 + l2) * 0.99999f);
-  const float cos_a = std::clamp((l1 * l1 + reach * reach - l2 * l2) / (2.0f * l1 * reach), -1.0f, 1.0f);
+  reach = limb_reach_in_range(l1, l2, reach);
+  const float cos_a = upper_bone_cosine(l1, l2, reach);
   const float sin_a = std::sqrt(std::max(0.0f, 1.0f - cos_a * cos_a));
   glm::vec3 plane_normal = normal - glm::dot(normal, dir) * dir;
   if (!usable(plane_normal))
@@ -230,11 +239,11 @@ void reach_limb_end(int root, const JointPositions& p, const Skeleton& skeleton,
   const float room = full - ease_from;
   if (reach > ease_from)
     reach = room > 1e-6f ? ease_from + room * (1.0f - std::exp(-(reach - ease_from) / room)) : ease_from;
-  reach = std::clamp(reach, std::abs(l1 - l2) + 1e-4f, full * 0.99999f);
+  reach = limb_reach_in_range(l1, l2, reach);
 
   const glm::vec3 upper = q[mid] - q[root];
   glm::vec3 side = upper - glm::dot(upper, dir) * dir;
-  const float cos_a = std::clamp((l1 * l1 + reach * reach - l2 * l2) / (2.0f * l1 * reach), -1.0f, 1.0f);
+  const float cos_a = upper_bone_cosine(l1, l2, reach);
   const float radius = l1 * std::sqrt(std::max(0.0f, 1.0f - cos_a * cos_a));  // of the middle joint's circle
   glm::vec3 hinge_side = glm::cross(dir, g[root] * limb_bend_normal(skeleton, root));
   hinge_side -= glm::dot(hinge_side, dir) * dir;

@@ -19,7 +19,10 @@ void add_data_synth_command(CLI::App& data) {
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--pairs", options->pairs, "Two-person scenes (InterHuman format, 30 fps)")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
-  cmd->add_option("--groups", options->groups, "Group scenes of 3-10 people (evaluation only)")
+  cmd->add_option("--groups", options->groups, "Group scenes of 3-10 people in the test split (the zero-shot evaluation)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--train-groups", options->train_groups,
+                  "Further group scenes in the train split (S-Flow trains on them with several earlier people)")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--threads", options->threads, "Worker threads")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->callback([options]() {
@@ -33,8 +36,9 @@ void add_data_synth_command(CLI::App& data) {
     };
     CorpusStats stats = synthesize_corpus(o);
     bar->finish();
-    std::printf("wrote %d single clips (%ld frames at 20 fps), %d pair scenes (%ld frames at 30 fps), %d group scenes to %s in %.1f s\n",
-                stats.singles, stats.single_frames, stats.pairs, stats.pair_frames, stats.groups, o.out_dir.c_str(),
+    std::printf("wrote %d single clips (%ld frames at 20 fps), %d pair scenes (%ld frames at 30 fps), %d + %d group scenes (test + train) to %s in %.1f s\n",
+                stats.singles, stats.single_frames, stats.pairs, stats.pair_frames, stats.groups, stats.train_groups,
+                o.out_dir.c_str(),
                 stats.seconds);
     std::printf("actions:");
     for (const auto& [name, n] : stats.actions) std::printf(" %s=%d", name.c_str(), n);

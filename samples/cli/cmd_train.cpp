@@ -99,6 +99,10 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--vae-steps", t.vae_steps, "VAE optimisation steps")->capture_default_str();
   cmd->add_option("--pflow-steps", t.pflow_steps, "P-Flow optimisation steps")->capture_default_str();
   cmd->add_option("--sflow-steps", t.sflow_steps, "S-Flow optimisation steps")->capture_default_str();
+  cmd->add_option("--sflow-group-share", t.sflow_group_share,
+                  "Share of S-Flow batches taken from the corpus's group scenes (train split, 3+ people), which give "
+                  "S-Flow several earlier people as context; 0 trains on pairs only")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--vae-batch", t.vae_batch, "VAE batch size")->capture_default_str();
   cmd->add_option("--flow-batch", t.flow_batch, "Flow batch size")->capture_default_str();
   cmd->add_option("--vae-lr", t.vae_lr, "VAE learning rate")->capture_default_str();

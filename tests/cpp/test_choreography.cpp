@@ -472,5 +472,50 @@ TEST(Choreography, SmallCorpusHasTheLayoutAndIsReproducible) {
   fs::remove_all(root);
 }
 
+// Train groups come after the test groups in the same stream: the test scenes
+// (the zero-shot evaluation) and every other file stay byte for byte what a
+// corpus without them holds.
+TEST(Choreography, TrainGroupsLeaveTheRestOfTheCorpusUnchanged) {
+  fs::path root = fs::temp_directory_path() / ("umf_corpus_groups_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  CorpusOptions o;
+  o.seed = 4;
+  o.singles = 6;
+  o.pairs = 4;
+  o.groups = 2;
+  o.threads = 2;
+  o.out_dir = (root / "plain").string();
+  synthesize_corpus(o);
+  CorpusOptions with = o;
+  with.train_groups = 3;
+  with.out_dir = (root / "with").string();
+  CorpusStats stats = synthesize_corpus(with);
+  EXPECT_EQ(stats.groups, 2);
+  EXPECT_EQ(stats.train_groups, 3);
+
+  const fs::path plain = root / "plain", more = root / "with";
+  EXPECT_EQ(read_split((more / "groups/split/test.txt").string()), (std::vector<std::string>{"1", "2"}));
+  EXPECT_EQ(read_split((more / "groups/split/train.txt").string()), (std::vector<std::string>{"3", "4", "5"}));
+  EXPECT_TRUE(read_split((more / "groups/split/val.txt").string()).empty());
+  for (const auto& entry : fs::recursive_directory_iterator(plain)) {
+    if (!entry.is_regular_file()) continue;
+    const fs::path rel = fs::relative(entry.path(), plain);
+    if (rel == "stats.json" || rel.parent_path() == "groups/split") continue;
+    ASSERT_TRUE(fs::exists(more / rel)) << rel;
+    EXPECT_EQ(read_text(entry.path()), read_text(more / rel)) << rel;
+  }
+  // The train scenes are group scenes of their own: 3-10 people, captioned.
+  LoadOptions load;
+  load.split = "train";
+  auto scenes = load_interhuman((more / "groups").string(), load);
+  ASSERT_EQ(scenes.size(), 3u);
+  for (const auto& scene : scenes) {
+    EXPECT_GE(scene.people.size(), 3u);
+    EXPECT_LE(scene.people.size(), 10u);
+    EXPECT_FALSE(scene.captions.empty());
+  }
+  fs::remove_all(root);
+}
+
 }  // namespace
 }  // namespace umf

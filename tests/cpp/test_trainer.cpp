@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -55,6 +56,7 @@ struct TrainerTest : ::testing::Test {
     c.singles = 24;
     c.pairs = 12;
     c.groups = 0;
+    c.train_groups = 3;  // S-Flow's group batches (the default share) are in every run below
     c.threads = 1;
     synthesize_corpus(c);
     // Every test (ctest runs each in its own process) starts from one finished run.
@@ -174,6 +176,79 @@ TEST_F(TrainerTest, ResumeContinuesExactly) {
   EXPECT_EQ(log[0].rfind("step,total,stage,lr", 0), 0u) << log[0];
   for (int s = 0; s < 6; ++s) EXPECT_EQ(log[s + 1].substr(0, log[s + 1].find(',')), std::to_string(s));
   EXPECT_EQ(lines_of(root / "straight" / "work" / "loss_vae.csv").size(), 7u);
+}
+
+// The context_agents column of an S-Flow loss log: earlier people per batch.
+std::vector<int> context_agents_of(const fs::path& log) {
+  auto lines = lines_of(log);
+  std::vector<int> out;
+  if (lines.empty()) return out;
+  const std::string header = lines[0];
+  const auto column = std::count(header.begin(), header.begin() + static_cast<long>(header.find("context_agents")), ',');
+  for (size_t i = 1; i < lines.size(); ++i) {
+    std::stringstream row(lines[i]);
+    std::string cell;
+    for (long k = 0; k <= column; ++k) std::getline(row, cell, ',');
+    out.push_back(std::stoi(cell));
+  }
+  return out;
+}
+
+// Group scenes reach S-Flow alone. Trained with them (the default share) or
+// without, the VAE, the text encoder and P-Flow come out bit for bit the
+// same; with them some S-Flow batches give 2 or more earlier people of one
+// scene as the context, as generation does from the third person on.
+TEST_F(TrainerTest, GroupScenesTrainSFlowOnSeveralEarlierPeopleAndNothingElse) {
+  TrainOptions o = options("pairs-only");
+  o.sflow_group_share = 0.0;
+  ASSERT_TRUE(train_model(o).finished);
+  auto with = load_model(model_path("straight")), without = load_model(model_path("pairs-only"));
+  EXPECT_EQ(with.metadata.training.at("group_scenes").get<int>(), 3);
+  EXPECT_EQ(without.metadata.training.at("group_scenes").get<int>(), 0);
+  auto a = with.model->named_parameters(), b = without.model->named_parameters();
+  bool sflow_differs = false;
+  for (const auto& p : a) {
+    const bool same = torch::equal(p.value(), *b.find(p.key()));
+    if (p.key().rfind("sflow.", 0) == 0) sflow_differs = sflow_differs || !same;
+    else EXPECT_TRUE(same) << p.key();
+  }
+  EXPECT_TRUE(sflow_differs);
+
+  auto grouped = context_agents_of(root / "straight" / "work" / "loss_sflow.csv");
+  auto pairs = context_agents_of(root / "pairs-only" / "work" / "loss_sflow.csv");
+  ASSERT_EQ(grouped.size(), 6u);
+  ASSERT_EQ(pairs.size(), 6u);
+  EXPECT_TRUE(std::all_of(pairs.begin(), pairs.end(), [](int a) { return a == 1; }));
+  EXPECT_TRUE(std::any_of(grouped.begin(), grouped.end(), [](int a) { return a >= 2; }));
+  // A context never holds a whole scene: some person of it is the target.
+  EXPECT_TRUE(std::all_of(grouped.begin(), grouped.end(), [](int a) { return a >= 1 && a <= 9; }));
+
+  // Every batch from the groups: resumed in the middle it continues exactly.
+  TrainOptions all = options("groups-all");
+  all.stages = {"sflow"};
+  all.init_from = model_path("straight");
+  all.sflow_group_share = 1.0;
+  ASSERT_TRUE(train_model(all).finished);
+  std::atomic<bool> stop{false};
+  TrainOptions first = all;
+  first.work_dir = (root / "groups-resumed" / "work").string();
+  first.out = model_path("groups-resumed");
+  first.stop = &stop;
+  first.progress = [&](const TrainProgress& p) {
+    if (p.stage == "sflow" && p.step == 3) stop = true;
+  };
+  EXPECT_FALSE(train_model(first).finished);
+  TrainOptions second = first;
+  second.stop = nullptr;
+  second.progress = {};
+  second.resume = true;
+  ASSERT_TRUE(train_model(second).finished);
+  auto straight_groups = context_agents_of(root / "groups-all" / "work" / "loss_sflow.csv");
+  EXPECT_TRUE(std::all_of(straight_groups.begin(), straight_groups.end(), [](int a) { return a >= 2; }));
+  EXPECT_EQ(straight_groups, context_agents_of(root / "groups-resumed" / "work" / "loss_sflow.csv"));
+  auto x = load_model(model_path("groups-all")).model->named_parameters();
+  auto y = load_model(model_path("groups-resumed")).model->named_parameters();
+  for (const auto& p : x) EXPECT_TRUE(torch::equal(p.value(), *y.find(p.key()))) << p.key();
 }
 
 TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {

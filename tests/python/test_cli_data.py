@@ -51,6 +51,25 @@ def test_synth_is_reproducible_from_the_seed(tmp_path, run_umf, small_corpus):
         assert not filecmp.cmp(small_corpus / rel, other / rel, shallow=False)
 
 
+def test_synth_train_groups_go_to_the_train_split(tmp_path, run_umf, small_corpus):
+    out = tmp_path / "with-train-groups"
+    run_umf("data", "synth", "--out", out, "--seed", 3, "--singles", 80, "--pairs", 40, "--groups", 4,
+            "--train-groups", 2, check_code=0)
+    split = out / "groups" / "split"
+    assert (split / "test.txt").read_text().split() == ["1", "2", "3", "4"]
+    assert (split / "train.txt").read_text().split() == ["5", "6"]
+    import json
+    assert json.loads((out / "stats.json").read_text())["train_groups"] == 2
+    # The evaluation's group scenes are those of the corpus without train groups.
+    for person in sorted((small_corpus / "groups" / "motions_processed").glob("person*")):
+        for scene in person.glob("*.npy"):
+            rel = scene.relative_to(small_corpus)
+            assert filecmp.cmp(scene, out / rel, shallow=False), rel
+    bad = run_umf("data", "synth", "--out", tmp_path / "bad", "--train-groups", -1)
+    assert bad.returncode == 2 and "train-groups" in bad.stderr + bad.stdout
+    assert not (tmp_path / "bad").exists()
+
+
 def test_check_passes_on_the_corpus(run_umf, small_corpus, tmp_path):
     report = tmp_path / "report.json"
     result = run_umf("data", "check", small_corpus, "--json", report, check_code=0)

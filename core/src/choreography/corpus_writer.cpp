@@ -78,6 +78,7 @@ std::string CorpusStats::to_json() const {
   j["singles"] = singles;
   j["pairs"] = pairs;
   j["groups"] = groups;
+  j["train_groups"] = train_groups;
   j["single_frames_20fps"] = single_frames;
   j["pair_frames_30fps"] = pair_frames;
   j["group_frames_30fps"] = group_frames;
@@ -90,7 +91,7 @@ std::string CorpusStats::to_json() const {
 
 CorpusStats synthesize_corpus(const CorpusOptions& options) {
   if (options.out_dir.empty()) throw InvalidArgument("synthesize_corpus: no output folder");
-  if (options.singles < 0 || options.pairs < 0 || options.groups < 0)
+  if (options.singles < 0 || options.pairs < 0 || options.groups < 0 || options.train_groups < 0)
     throw InvalidArgument("synthesize_corpus: clip counts must not be negative");
   if (options.threads < 1) throw InvalidArgument("synthesize_corpus: threads must be at least 1");
   const auto start = std::chrono::steady_clock::now();
@@ -99,7 +100,7 @@ CorpusStats synthesize_corpus(const CorpusOptions& options) {
                     groups = (out / "groups").string();
   for (const auto& d : {hml, ih, groups}) fs::create_directories(d);
 
-  const int counts[3] = {options.singles, options.pairs, options.groups};
+  const int counts[3] = {options.singles, options.pairs, options.groups + options.train_groups};
   std::vector<std::pair<int, long>> chunks;  // (kind, first index)
   for (int kind = 0; kind < 3; ++kind)
     for (long i = 0; i < counts[kind]; i += kChunk) chunks.push_back({kind, i});
@@ -126,7 +127,8 @@ CorpusStats synthesize_corpus(const CorpusOptions& options) {
         }
         for (long i = first; i < last; ++i) {
           const uint64_t seed = clip_seed(options.seed, kind, static_cast<uint64_t>(i));
-          const int split = kind == kGroups ? 2 : split_of(options.seed, kind, i);
+          // Group scenes: the first `groups` are the test split, the rest train.
+          const int split = kind == kGroups ? (i < options.groups ? 2 : 0) : split_of(options.seed, kind, i);
           r.splits.push_back({i, split});
           if (kind == kSingles) {
             SingleClip clip = generate_single_clip(seed, 20.0f);
@@ -183,7 +185,8 @@ CorpusStats synthesize_corpus(const CorpusOptions& options) {
   CorpusStats stats;
   stats.singles = counts[0];
   stats.pairs = counts[1];
-  stats.groups = counts[2];
+  stats.groups = options.groups;
+  stats.train_groups = options.train_groups;
   std::vector<std::string> split_ids[3][3];
   std::vector<double> sum(kHumanML3DFeatureDim, 0.0), sq(kHumanML3DFeatureDim, 0.0);
   double rows = 0;

@@ -46,6 +46,10 @@ struct Corpus {
   std::vector<std::vector<std::string>> captions;   // per clip
   std::vector<std::vector<int>> clip_sequences;     // per clip: its sequences in person order
   NormalizationStats stats;
+  // Group scenes of 3+ people, for S-Flow only (kept apart so that the VAE,
+  // P-Flow, the vocabulary and the statistics see exactly the other data).
+  std::vector<std::vector<torch::Tensor>> group_people;  // per scene: [T, 262] normalised, per person
+  std::vector<std::vector<std::string>> group_captions;   // per scene
 };
 
 // A data-set folder, or a corpus folder holding humanml3d/ and interhuman/.
@@ -78,17 +82,50 @@ torch::Tensor to_tensor(const FloatArray& a) {
   return torch::from_blob(const_cast<float*>(a.data.data()), {a.shape[0], a.shape[1]}, torch::kFloat32).clone();
 }
 
+LoadOptions training_load_options(const TrainOptions& o) {
+  LoadOptions load;
+  load.split = "train";
+  load.fps = o.config.fps;
+  load.max_clips = o.max_clips;
+  load.min_seconds = std::max(2.0f, static_cast<float>(o.min_frames) / o.config.fps);
+  load.max_seconds = static_cast<float>(o.config.max_frames) / o.config.fps;
+  return load;
+}
+
+// A person's features cut to the model's longest window and normalised.
+torch::Tensor training_features(FloatArray f, const UmfConfig& config, const NormalizationStats& stats) {
+  if (f.rows() > config.max_frames) {
+    f.shape[0] = config.max_frames;
+    f.data.resize(static_cast<size_t>(f.shape[0] * f.shape[1]));
+  }
+  stats.normalize(f);
+  return to_tensor(f);
+}
+
+// The train split of every corpus folder's groups/ (empty when there is none).
+void load_group_scenes(const TrainOptions& o, Corpus& corpus) {
+  for (const auto& f : o.data) {
+    const fs::path folder = fs::path(f) / "groups";
+    if (!fs::is_directory(folder) || read_split((folder / "split" / "train.txt").string()).empty()) continue;
+    for (auto& scene : load_dataset(folder.string(), training_load_options(o))) {
+      if (scene.people.size() < 3 || scene.num_frames() < 2) continue;
+      std::vector<torch::Tensor> people;
+      for (auto& person : scene.people) people.push_back(training_features(std::move(person), o.config, corpus.stats));
+      std::vector<std::string> texts;
+      for (const auto& cap : scene.captions)
+        if (!cap.text.empty()) texts.push_back(cap.text);
+      corpus.group_people.push_back(std::move(people));
+      corpus.group_captions.push_back(std::move(texts));
+    }
+  }
+}
+
 Corpus load_corpus(const TrainOptions& o, const NormalizationStats* known_stats) {
   Corpus corpus;
   std::vector<MotionClip> clips;
   std::vector<int> clip_dataset;
   for (const auto& [path, token] : data_sources(o.data)) {
-    LoadOptions load;
-    load.split = "train";
-    load.fps = o.config.fps;
-    load.max_clips = o.max_clips;
-    load.min_seconds = std::max(2.0f, static_cast<float>(o.min_frames) / o.config.fps);
-    load.max_seconds = static_cast<float>(o.config.max_frames) / o.config.fps;
+    LoadOptions load = training_load_options(o);
     if (o.progress)
       load.progress = [&, path = path](int done, int total) {
         TrainProgress p;
@@ -121,18 +158,15 @@ Corpus load_corpus(const TrainOptions& o, const NormalizationStats* known_stats)
       if (!cap.text.empty()) texts.push_back(cap.text);
     corpus.captions.push_back(texts);
     for (size_t k = 0; k < clips[c].people.size(); ++k) {
-      FloatArray f = clips[c].people[k];
-      if (f.rows() > o.config.max_frames) {
-        f.shape[0] = o.config.max_frames;
-        f.data.resize(static_cast<size_t>(f.shape[0] * f.shape[1]));
-      }
-      corpus.stats.normalize(f);
       corpus.clip_sequences[c].push_back(static_cast<int>(corpus.sequences.size()));
-      corpus.sequences.push_back({to_tensor(f), static_cast<int>(c), static_cast<int>(k), clip_dataset[c]});
+      corpus.sequences.push_back({training_features(clips[c].people[k], o.config, corpus.stats), static_cast<int>(c),
+                                  static_cast<int>(k), clip_dataset[c]});
     }
     clips[c].people.clear();  // the tensors hold the data now
     clips[c].people.shrink_to_fit();
   }
+  if (o.sflow_group_share > 0.0 && std::find(o.stages.begin(), o.stages.end(), "sflow") != o.stages.end())
+    load_group_scenes(o, corpus);
   return corpus;
 }
 
@@ -387,24 +421,23 @@ std::pair<torch::Tensor, torch::Tensor> vae_batch(const Corpus& corpus, int batc
 }
 
 // Encodes every sequence to its latent mean, in batches of similar length.
-torch::Tensor encode_all(UmfModel& model, const Corpus& corpus, const TrainOptions& o) {
+torch::Tensor encode_all(UmfModel& model, const std::vector<torch::Tensor>& sequences, const TrainOptions& o) {
   torch::NoGradGuard no_grad;
   model->vae->eval();
-  const int64_t n = static_cast<int64_t>(corpus.sequences.size());
+  const int64_t n = static_cast<int64_t>(sequences.size());
   std::vector<int64_t> order(n);
   for (int64_t i = 0; i < n; ++i) order[i] = i;
-  std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
-    return corpus.sequences[a].features.size(0) < corpus.sequences[b].features.size(0);
-  });
+  std::sort(order.begin(), order.end(),
+            [&](int64_t a, int64_t b) { return sequences[a].size(0) < sequences[b].size(0); });
   auto latents = torch::zeros({n, o.config.latent_tokens, o.config.latent_dim});
   const int64_t batch = 32;
   for (int64_t i = 0; i < n; i += batch) {
     int64_t m = std::min(batch, n - i);
-    int64_t longest = corpus.sequences[order[i + m - 1]].features.size(0);
+    int64_t longest = sequences[order[i + m - 1]].size(0);
     auto x = torch::zeros({m, longest, o.config.feature_dim});
     auto valid = torch::zeros({m, longest}, torch::kBool);
     for (int64_t k = 0; k < m; ++k) {
-      const auto& f = corpus.sequences[order[i + k]].features;
+      const auto& f = sequences[order[i + k]];
       x[k].narrow(0, 0, f.size(0)).copy_(f);
       valid[k].narrow(0, 0, f.size(0)).fill_(true);
     }
@@ -422,11 +455,11 @@ torch::Tensor encode_all(UmfModel& model, const Corpus& corpus, const TrainOptio
   return latents;
 }
 
-torch::Tensor caption_ids(const Corpus& corpus, const Vocabulary& vocab, const std::vector<int>& clips,
-                          int max_len, std::mt19937_64& rng) {
+torch::Tensor caption_ids(const std::vector<std::vector<std::string>>& captions, const Vocabulary& vocab,
+                          const std::vector<int>& clips, int max_len, std::mt19937_64& rng) {
   std::vector<std::vector<int64_t>> ids;
   for (int c : clips) {
-    const auto& caps = corpus.captions[c];
+    const auto& caps = captions[c];
     std::string text = caps.empty() ? "" : caps[std::uniform_int_distribution<size_t>(0, caps.size() - 1)(rng)];
     ids.push_back(vocab.encode(text, max_len).ids);
   }
@@ -504,6 +537,7 @@ TrainSummary train_model(const TrainOptions& o) {
     state.metadata.training = {{"data", o.data},
                                {"clips", corpus.captions.size()},
                                {"sequences", corpus.sequences.size()},
+                               {"group_scenes", corpus.group_people.size()},
                                {"seed", o.seed}};
   }
   const UmfConfig& config = state.metadata.config;
@@ -521,11 +555,24 @@ TrainSummary train_model(const TrainOptions& o) {
     return std::find(state.completed.begin(), state.completed.end(), s) != state.completed.end();
   };
   torch::Tensor latents;  // [sequences, p, r], normalised by the latent statistics
+  std::vector<torch::Tensor> group_latents;  // per group scene: [people, p, r], normalised likewise
   auto ensure_latents = [&]() {
     if (latents.defined()) return;
-    auto raw = encode_all(model, corpus, o);
+    std::vector<torch::Tensor> features;
+    for (const auto& s : corpus.sequences) features.push_back(s.features);
+    auto raw = encode_all(model, features, o);
     if (state.latents.empty()) state.latents = LatentStats::compute(raw);
     latents = state.latents.normalize(raw);
+    // The group scenes are encoded apart, so that the statistics above are those of the other data alone.
+    std::vector<torch::Tensor> people;
+    for (const auto& g : corpus.group_people) people.insert(people.end(), g.begin(), g.end());
+    if (people.empty()) return;
+    auto all = state.latents.normalize(encode_all(model, people, o));
+    int64_t first = 0;
+    for (const auto& g : corpus.group_people) {
+      group_latents.push_back(all.narrow(0, first, static_cast<int64_t>(g.size())));
+      first += static_cast<int64_t>(g.size());
+    }
   };
 
   for (const auto& stage : kStageOrder) {
@@ -568,7 +615,7 @@ TrainSummary train_model(const TrainOptions& o) {
     std::vector<std::string> columns =
         stage == "vae" ? std::vector<std::string>{"total", "reconstruction", "kl", "velocity", "foot_contact", "bone_length", "pose"}
         : stage == "pflow" ? std::vector<std::string>{"total", "stage"}
-                           : std::vector<std::string>{"total", "transformation", "reconstruction"};
+                           : std::vector<std::string>{"total", "transformation", "reconstruction", "context_agents"};
     LossLog log((fs::path(o.work_dir) / ("loss_" + stage + ".csv")).string(), columns, start_step - 1);
 
     std::vector<int> pair_clips;
@@ -577,6 +624,9 @@ TrainSummary train_model(const TrainOptions& o) {
         if (corpus.clip_sequences[c].size() >= 2) pair_clips.push_back(static_cast<int>(c));
       if (pair_clips.empty()) throw InvalidArgument("S-Flow needs multi-person data (InterHuman layout); none was given");
     }
+    size_t largest_group = 0;
+    for (const auto& g : group_latents) largest_group = std::max(largest_group, static_cast<size_t>(g.size(0)));
+    const int64_t most_context = std::min<int64_t>(static_cast<int64_t>(largest_group) - 1, config.max_agents);
 
     double last_loss = 0.0;
     for (int step = start_step; step < total; ++step) {
@@ -618,10 +668,39 @@ TrainSummary train_model(const TrainOptions& o) {
           tokens[b] = corpus.sequences[idx[b]].dataset;
         }
         auto z1 = latents.index_select(0, torch::tensor(idx));
-        auto ids = caption_ids(corpus, state.metadata.vocabulary, clips, config.text_max_len, rng);
+        auto ids = caption_ids(corpus.captions, state.metadata.vocabulary, clips, config.text_max_len, rng);
         auto l = model->pflow->training_loss(model->text, ids, z1, torch::tensor(tokens), -1, gen);
         loss = l.loss;
         values = {l.loss.item<double>(), static_cast<double>(l.stage)};
+      } else if (!group_latents.empty() && most_context >= 2 &&
+                 std::bernoulli_distribution(o.sflow_group_share)(rng)) {
+        // From the third person on, generation gives S-Flow several earlier
+        // people as context: a group batch trains that, one context size
+        // per batch, the people of each scene in a random order.
+        const int64_t A = std::uniform_int_distribution<int64_t>(2, most_context)(rng);
+        std::vector<int> eligible;
+        for (size_t g = 0; g < group_latents.size(); ++g)
+          if (group_latents[g].size(0) > A) eligible.push_back(static_cast<int>(g));
+        std::uniform_int_distribution<size_t> pick(0, eligible.size() - 1);
+        std::vector<torch::Tensor> prev_rows, target_rows;
+        std::vector<int> scenes(o.flow_batch);
+        for (int b = 0; b < o.flow_batch; ++b) {
+          scenes[b] = eligible[pick(rng)];
+          const torch::Tensor& people = group_latents[scenes[b]];
+          std::vector<int64_t> order(static_cast<size_t>(people.size(0)));
+          for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int64_t>(k);
+          for (size_t k = order.size() - 1; k > 0; --k)  // Fisher-Yates, so the order is the same with any library
+            std::swap(order[k], order[std::uniform_int_distribution<size_t>(0, k)(rng)]);
+          prev_rows.push_back(people.index_select(0, torch::tensor(std::vector<int64_t>(order.begin(), order.begin() + A))));
+          target_rows.push_back(people[order[A]]);
+        }
+        auto ids = caption_ids(corpus.group_captions, state.metadata.vocabulary, scenes, config.text_max_len, rng);
+        auto dataset = torch::ones({o.flow_batch}, torch::kLong);
+        auto l = model->sflow->training_loss(model->text, ids, torch::stack(prev_rows), torch::stack(target_rows),
+                                             dataset, gen);
+        loss = l.total;
+        values = {l.total.item<double>(), l.transformation.item<double>(), l.reconstruction.item<double>(),
+                  static_cast<double>(A)};
       } else {
         std::uniform_int_distribution<size_t> pick(0, pair_clips.size() - 1);
         std::vector<int64_t> prev_idx(o.flow_batch), target_idx(o.flow_batch);
@@ -639,11 +718,11 @@ TrainSummary train_model(const TrainOptions& o) {
         }
         auto prev = latents.index_select(0, torch::tensor(prev_idx)).unsqueeze(1);
         auto target = latents.index_select(0, torch::tensor(target_idx));
-        auto ids = caption_ids(corpus, state.metadata.vocabulary, clips, config.text_max_len, rng);
+        auto ids = caption_ids(corpus.captions, state.metadata.vocabulary, clips, config.text_max_len, rng);
         auto dataset = torch::ones({o.flow_batch}, torch::kLong);
         auto l = model->sflow->training_loss(model->text, ids, prev, target, dataset, gen);
         loss = l.total;
-        values = {l.total.item<double>(), l.transformation.item<double>(), l.reconstruction.item<double>()};
+        values = {l.total.item<double>(), l.transformation.item<double>(), l.reconstruction.item<double>(), 1.0};
       }
       if (!std::isfinite(values[0]))
         throw Error("training diverged at " + stage + " step " + std::to_string(step) + " (loss is not finite)");
@@ -678,7 +757,10 @@ TrainSummary train_model(const TrainOptions& o) {
     summary.final_losses.emplace_back(stage, last_loss);
     state.seconds = elapsed();
     save_checkpoint(checkpoint, model, nullptr, state);
-    if (stage == "vae") latents = torch::Tensor();  // re-encode with the finished VAE
+    if (stage == "vae") {  // re-encode with the finished VAE
+      latents = torch::Tensor();
+      group_latents.clear();
+    }
   }
 
   for (auto& p : model->text->parameters()) p.set_requires_grad(true);

@@ -85,14 +85,15 @@ struct CorpusOptions {
   uint64_t seed = 1;
   int singles = 20000;
   int pairs = 8000;
-  int groups = 200;
+  int groups = 200;        // test split: the zero-shot evaluation scenes
+  int train_groups = 0;    // further group scenes in the train split, for S-Flow (umf train)
   int threads = 2;
   // Called from worker threads, serialised, every few clips and at the end.
   std::function<void(const CorpusProgress&)> progress;
 };
 
 struct CorpusStats {
-  int singles = 0, pairs = 0, groups = 0;
+  int singles = 0, pairs = 0, groups = 0, train_groups = 0;
   long single_frames = 0, pair_frames = 0, group_frames = 0;
   std::map<std::string, int> actions;       // action -> clips containing it
   std::map<std::string, int> interactions;  // interaction -> scenes
@@ -107,7 +108,8 @@ struct CorpusStats {
 //                train.txt val.txt test.txt (80/10/10), Mean.npy Std.npy (263-d)
 //   interhuman/  motions_processed/person1,2, annots, split/{train,val,test,ignore_list}.txt
 //                (30 fps, both people in person 1's canonical frame at frame 0)
-//   groups/      the same layout with person1..personN, test split only
+//   groups/      the same layout with person1..personN: `groups` scenes in the test
+//                split, then `train_groups` more (distinct seeds) in the train split
 //   stats.json   the CorpusStats
 // Throws InvalidArgument for bad options and umf::Error when writing fails.
 CorpusStats synthesize_corpus(const CorpusOptions& options);

@@ -61,6 +61,11 @@ struct TrainOptions {
   uint64_t seed = 1;
   int threads = 2;
   int max_clips = -1;        // per data set, for quick runs
+  // Share of S-Flow batches drawn from the train split of a corpus's groups/
+  // folder (scenes of 3+ people, `umf data synth --train-groups`): each such
+  // batch gives S-Flow 2 or more earlier people as its context, as generation
+  // does from the third person on. Without group scenes every batch is a pair.
+  double sflow_group_share = 0.5;
   std::string wordnet_dir = "/usr/share/wordnet";  // empty: no vocabulary widening
   std::function<void(const TrainProgress&)> progress;
   // When set and true the run writes its checkpoint and returns early.

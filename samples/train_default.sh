@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # The recipe of the embedded default model: generate the synthetic corpus
-# (seed 1), then train every stage of the small preset on 2 CPU threads
-# (UMF_TRAIN_THREADS=1 is steadier when other work shares the machine):
+# (seed 1, with 1,000 group scenes in the train split for S-Flow), then train
+# every stage of the small preset on 2 CPU threads (UMF_TRAIN_THREADS=1 is
+# steadier when other work shares the machine):
 #   1. the VAE, 2,200 steps;
 #   2. the same VAE 2,200 steps further (--warm-start: a second cosine cycle,
 #      seed 2 for another batch order); it keeps jumps and raised hands that
 #      the first 2,200 steps lose (samples/models/MODEL_CARD.md);
-#   3. the text encoder, P-Flow and S-Flow on that VAE.
+#   3. the text encoder, P-Flow and S-Flow on that VAE; a quarter of S-Flow's
+#      batches come from the group scenes (2-9 earlier people as context).
 # Re-running continues an interrupted run exactly (checkpoint + --resume).
 #
 #   bash samples/train_default.sh [WORK_DIR]
@@ -20,9 +22,12 @@ work=${1:-out/default-model}
 umf=build/bin/umf
 [ -x "$umf" ] || bash scripts/build.sh
 mkdir -p "$work"
-if [ ! -f "$work/corpus/stats.json" ]; then
+# A corpus of an earlier recipe lacks the train groups; the rest of it is byte
+# for byte what this command writes, so checkpoints made on it stay valid.
+if [ ! -f "$work/corpus/stats.json" ] || [ ! -s "$work/corpus/groups/split/train.txt" ]; then
   rm -rf "$work/corpus"
-  "$umf" data synth --out "$work/corpus" --seed 1 --singles 20000 --pairs 8000 --groups 200 --threads 2
+  "$umf" data synth --out "$work/corpus" --seed 1 --singles 20000 --pairs 8000 --groups 200 --train-groups 1000 \
+    --threads 2
 fi
 threads=${UMF_TRAIN_THREADS:-2}
 
@@ -41,4 +46,5 @@ train "$work/train-vae" "$work/vae-first.umf" --stages vae --seed 1 --vae-steps 
 train "$work/train-vae-further" "$work/vae.umf" --stages vae --seed 2 --vae-steps 2200 --vae-batch 32 --vae-lr 2e-4 \
   --init-from "$work/vae-first.umf" --warm-start
 train "$work/train-flows" "$work/umf-default.umf" --stages pflow,sflow --seed 1 \
-  --pflow-steps 3200 --sflow-steps 1600 --flow-batch 64 --flow-lr 2e-4 --init-from "$work/vae.umf"
+  --pflow-steps 3200 --sflow-steps 1600 --flow-batch 64 --flow-lr 2e-4 --sflow-group-share 0.25 \
+  --init-from "$work/vae.umf"

@@ -23,7 +23,10 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     // Also carries the exit codes commands return through CLI::RuntimeError.
-    return app.exit(e);
+    // CLI11's own codes (100 and up: a value out of range, a missing option)
+    // are bad arguments, exit code 2 as documented.
+    const int code = app.exit(e);
+    return code >= 100 ? umf::cli::kExitUsage : code;
   } catch (const umf::DataError& e) {
     std::cerr << "umf: error: " << e.what() << "\n";
     return umf::cli::kExitDataError;

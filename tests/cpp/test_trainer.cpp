@@ -56,7 +56,7 @@ struct TrainerTest : ::testing::Test {
     c.singles = 24;
     c.pairs = 12;
     c.groups = 0;
-    c.train_groups = 3;  // S-Flow's group batches (the default share) are in every run below
+    c.train_groups = 3;  // S-Flow's group batches are in every run below
     c.threads = 1;
     synthesize_corpus(c);
     // Every test (ctest runs each in its own process) starts from one finished run.
@@ -80,6 +80,7 @@ struct TrainerTest : ::testing::Test {
     o.checkpoint_every = 2;
     o.threads = 1;
     o.wordnet_dir.clear();
+    o.sflow_group_share = 0.5;  // 6 S-Flow steps see both pairs and groups
     return o;
   }
   static std::string model_path(const std::string& name) { return (root / name / "model.umf").string(); }
@@ -194,8 +195,7 @@ std::vector<int> context_agents_of(const fs::path& log) {
   return out;
 }
 
-// Group scenes reach S-Flow alone. Trained with them (the default share) or
-// without, the VAE, the text encoder and P-Flow come out bit for bit the
+// Group scenes reach S-Flow alone. Trained with them or without, the VAE, the text encoder and P-Flow come out bit for bit the
 // same; with them some S-Flow batches give 2 or more earlier people of one
 // scene as the context, as generation does from the third person on.
 TEST_F(TrainerTest, GroupScenesTrainSFlowOnSeveralEarlierPeopleAndNothingElse) {

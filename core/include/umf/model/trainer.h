@@ -65,7 +65,8 @@ struct TrainOptions {
   // folder (scenes of 3+ people, `umf data synth --train-groups`): each such
   // batch gives S-Flow 2 or more earlier people as its context, as generation
   // does from the third person on. Without group scenes every batch is a pair.
-  double sflow_group_share = 0.5;
+  // 0.25 spaced groups and kept pairs apart better than 0.5 (docs/RESULTS.md).
+  double sflow_group_share = 0.25;
   std::string wordnet_dir = "/usr/share/wordnet";  // empty: no vocabulary widening
   std::function<void(const TrainProgress&)> progress;
   // When set and true the run writes its checkpoint and returns early.

@@ -195,9 +195,10 @@ std::vector<int> context_agents_of(const fs::path& log) {
   return out;
 }
 
-// Group scenes reach S-Flow alone. Trained with them or without, the VAE, the text encoder and P-Flow come out bit for bit the
-// same; with them some S-Flow batches give 2 or more earlier people of one
-// scene as the context, as generation does from the third person on.
+// Group scenes reach S-Flow alone. Trained with them or without, the VAE,
+// the text encoder and P-Flow come out bit for bit the same; with them some
+// S-Flow batches give 2 or more earlier people of one scene as the context,
+// as generation does from the third person on.
 TEST_F(TrainerTest, GroupScenesTrainSFlowOnSeveralEarlierPeopleAndNothingElse) {
   TrainOptions o = options("pairs-only");
   o.sflow_group_share = 0.0;
@@ -266,6 +267,10 @@ TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {
   bad = options("bad");
   bad.resume = true;
   EXPECT_THROW(train_model(bad), InvalidArgument);
+  bad = options("bad");
+  bad.sflow_group_share = 1.5;
+  EXPECT_THROW(train_model(bad), InvalidArgument);
+  EXPECT_FALSE(fs::exists(bad.out));
 }
 
 TEST_F(TrainerTest, GeneratorRunsAlgorithmOneForAnyNumberOfAgents) {

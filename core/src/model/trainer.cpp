@@ -517,6 +517,8 @@ TrainSummary train_model(const TrainOptions& o) {
     throw InvalidArgument(checkpoint + " exists: pass --resume to continue it, or choose another work folder");
   if (o.resume && !fs::exists(checkpoint)) throw InvalidArgument(checkpoint + " does not exist: nothing to resume");
   if (o.warm_start && o.init_from.empty()) throw InvalidArgument("--warm-start needs --init-from: the model to start from");
+  if (!(o.sflow_group_share >= 0.0 && o.sflow_group_share <= 1.0))
+    throw InvalidArgument("the S-Flow group share must be in [0, 1]");
   if (o.threads > 0) torch::set_num_threads(o.threads);
   keep_training_buffers_on_the_heap();
 
@@ -573,6 +575,8 @@ TrainSummary train_model(const TrainOptions& o) {
       group_latents.push_back(all.narrow(0, first, static_cast<int64_t>(g.size())));
       first += static_cast<int64_t>(g.size());
     }
+    // Only S-Flow, after every VAE stage, reads the groups: their latents are all it needs (1.4 GB less for 1,000 scenes).
+    corpus.group_people.clear();
   };
 
   for (const auto& stage : kStageOrder) {

@@ -159,8 +159,9 @@ Corpus load_corpus(const TrainOptions& o, const NormalizationStats* known_stats)
     corpus.captions.push_back(texts);
     for (size_t k = 0; k < clips[c].people.size(); ++k) {
       corpus.clip_sequences[c].push_back(static_cast<int>(corpus.sequences.size()));
-      corpus.sequences.push_back({training_features(clips[c].people[k], o.config, corpus.stats), static_cast<int>(c),
-                                  static_cast<int>(k), clip_dataset[c]});
+      // Moved, not copied: the clip's arrays are dropped right after.
+      corpus.sequences.push_back({training_features(std::move(clips[c].people[k]), o.config, corpus.stats),
+                                  static_cast<int>(c), static_cast<int>(k), clip_dataset[c]});
     }
     clips[c].people.clear();  // the tensors hold the data now
     clips[c].people.shrink_to_fit();

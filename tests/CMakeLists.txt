@@ -60,6 +60,9 @@ set_tests_properties(pytest_cli_eval PROPERTIES ENVIRONMENT "UMF_BIN=$<TARGET_FI
 add_test(NAME pytest_cli_generate
   COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_cli_generate.py)
 set_tests_properties(pytest_cli_generate PROPERTIES ENVIRONMENT "UMF_BIN=$<TARGET_FILE:umf>" TIMEOUT 900)
+add_test(NAME pytest_cli_train
+  COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_cli_train.py)
+set_tests_properties(pytest_cli_train PROPERTIES ENVIRONMENT "UMF_BIN=$<TARGET_FILE:umf>" TIMEOUT 900)
 # --- export (FBX, glTF) ---
 # The FBX and glTF writers, re-imported with Assimp; then the same kind of
 # files opened in Blender's own FBX and glTF importers.

@@ -25,6 +25,7 @@ struct BenchOptions {
   float seconds = 10.0f;
   int repeats = 5;
   int threads = 2;
+  std::string precision = "fp32";
   std::string prompt = "two people shake hands, then one walks away";
 };
 
@@ -82,9 +83,10 @@ double matmul_gflops() {
 // Milliseconds of one denoiser input projection (width -> 3 width) over `rows`
 // rows: what a pyramid step's matrix products look like. Small products pay a
 // cost per call (reading and packing the weights) that rows do not share.
-double projection_ms(int64_t rows, int64_t width) {
+double projection_ms(int64_t rows, int64_t width, torch::ScalarType dtype) {
   torch::InferenceMode guard;
-  auto x = torch::randn({rows, width}), w = torch::randn({3 * width, width}), b = torch::randn({3 * width});
+  auto x = torch::randn({rows, width}).to(dtype), w = torch::randn({3 * width, width}).to(dtype),
+       b = torch::randn({3 * width}).to(dtype);
   std::vector<double> times;
   for (int i = 0; i < 400; ++i) {
     auto t0 = Clock::now();
@@ -100,8 +102,10 @@ void run_bench(const BenchOptions& o) {
   auto generator = Generator::load(path);
   const UmfConfig config = load_model(path).metadata.config;
   const double frames = std::round(o.seconds * config.fps);
+  const bool bf16 = o.precision == "bf16";
   auto time_of = [&](int low, int high, int sflow, int agents, bool keep_apart = true) {
     GenerateParams p = default_generate_params();
+    p.bf16 = bf16;
     p.keep_apart = keep_apart;
     p.prompt = o.prompt;
     p.agents = agents;
@@ -121,18 +125,23 @@ void run_bench(const BenchOptions& o) {
   };
 
   const double machine = matmul_gflops();
-  std::printf("model %s, %.0f s of motion (%.0f frames), %d threads, median of %d runs\n", path.c_str(), o.seconds,
-              frames, o.threads, o.repeats);
+  std::printf("model %s, %.0f s of motion (%.0f frames), %d threads, %s, median of %d runs\n", path.c_str(),
+              o.seconds, frames, o.threads, bf16 ? "bf16 matrix products" : "fp32", o.repeats);
   std::printf("machine: 1024 x 1024 matmul %.1f GFLOP/s\n", machine);
   {
     // Rows of one guided step: (prefix + latent tokens) x 2 for guidance.
     const int64_t low_rows = 2 * (3 + flow_text_tokens(config) + coarse_tokens(config));
     const int64_t full_rows = 2 * (3 + flow_text_tokens(config) + config.latent_tokens);
-    const double low_ms = projection_ms(low_rows, config.flow_width), full_ms = projection_ms(full_rows, config.flow_width);
-    std::printf("one %d -> %d projection: %ld rows (low resolution) %.3f ms, %ld rows (full) %.3f ms: "
-                "%.2fx the rows for %.2fx the time\n\n",
-                config.flow_width, 3 * config.flow_width, static_cast<long>(low_rows), low_ms,
-                static_cast<long>(full_rows), full_ms, static_cast<double>(full_rows) / low_rows, full_ms / low_ms);
+    for (auto dtype : {torch::kFloat, torch::kBFloat16}) {
+      const double low_ms = projection_ms(low_rows, config.flow_width, dtype),
+                   full_ms = projection_ms(full_rows, config.flow_width, dtype);
+      std::printf("one %d -> %d projection, %s: %ld rows (low resolution) %.3f ms, %ld rows (full) %.3f ms: "
+                  "%.2fx the rows for %.2fx the time\n",
+                  config.flow_width, 3 * config.flow_width, dtype == torch::kFloat ? "fp32" : "bf16",
+                  static_cast<long>(low_rows), low_ms, static_cast<long>(full_rows), full_ms,
+                  static_cast<double>(full_rows) / low_rows, full_ms / low_ms);
+    }
+    std::printf("\n");
   }
   std::printf("Step budgets, N = 2 (Table 4 of the paper)\n");
   std::printf("  %-22s %10s %10s %10s %12s\n", "P-Flow low/high, S-Flow", "GFLOPs", "time (s)", "GFLOP/s", "vs 0/50/10");
@@ -185,6 +194,7 @@ void run_bench(const BenchOptions& o) {
   auto batch_time = [&](int scenes, int low, int high) {
     std::vector<GenerateParams> batch(static_cast<size_t>(scenes), default_generate_params());
     for (auto& p : batch) {
+      p.bf16 = bf16;
       p.prompt = o.prompt;
       p.agents = 2;
       p.seconds = o.seconds;
@@ -219,6 +229,8 @@ void add_bench_command(CLI::App& app) {
   cmd->add_option("--repeats", o->repeats, "Timed runs per figure (the median is printed)")->capture_default_str();
   cmd->add_option("--threads", o->threads, "CPU threads")->capture_default_str();
   cmd->add_option("--prompt", o->prompt, "Prompt used for every run")->capture_default_str();
+  cmd->add_option("--precision", o->precision, "fp32, or bf16: matrix products in bfloat16")
+      ->capture_default_str()->check(CLI::IsMember({"fp32", "bf16"}));
   cmd->callback([o]() { run_bench(*o); });
 }
 

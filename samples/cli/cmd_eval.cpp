@@ -21,6 +21,7 @@ struct EvalCli {
   EvalOptions eval;
   std::string json_out, csv_out;
   std::string pflow_steps = "45,5";
+  std::string precision = "fp32";
   bool quiet = false;
 };
 
@@ -31,6 +32,7 @@ void run_eval(EvalCli& o) {
     if (!(in >> o.eval.pflow_low_steps >> comma >> o.eval.pflow_high_steps) || comma != ',')
       throw InvalidArgument("--pflow-steps must be LOW,HIGH, got '" + o.pflow_steps + "'");
   }
+  o.eval.bf16 = o.precision == "bf16";
   if (o.eval.evaluator.empty()) o.eval.evaluator = default_evaluator_path();
   // Outputs are checked before the long run, so a bad path fails at once.
   for (const auto& path : {o.json_out, o.csv_out}) {
@@ -82,6 +84,8 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--pflow-steps", o->pflow_steps, "P-Flow steps LOW,HIGH")->capture_default_str();
   cmd->add_option("--sflow-steps", e.sflow_steps, "S-Flow steps per further agent")->capture_default_str();
   cmd->add_option("--guidance", e.guidance, "Classifier-free guidance scale")->capture_default_str();
+  cmd->add_option("--precision", o->precision, "fp32, or bf16: the generator's matrix products in bfloat16")
+      ->capture_default_str()->check(CLI::IsMember({"fp32", "bf16"}));
   cmd->add_flag("!--no-keep-apart", e.keep_apart, "Measure the model's own placement, without the generator's separation");
   cmd->add_flag("!--no-solve", e.solve_skeleton,
                 "Measure the decoder's own joints, without the generator's bone-length-true solve and planted feet");

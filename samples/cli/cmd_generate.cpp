@@ -20,6 +20,7 @@ struct GenerateOptions {
   std::string out;
   std::string model;
   std::string pflow_steps;
+  std::string precision = "fp32";
   ExportOptions export_options;
   bool quiet = false;
 };
@@ -49,6 +50,7 @@ void run_generate(GenerateOptions& o) {
   if (!o.export_options.rig.empty() && !std::filesystem::is_regular_file(o.export_options.rig))
     throw DataError(o.export_options.rig, "no such rig file");
   if (!o.pflow_steps.empty()) std::tie(o.params.pflow_low_steps, o.params.pflow_high_steps) = parse_step_pair(o.pflow_steps);
+  o.params.bf16 = o.precision == "bf16";
   std::string model_path = o.model.empty() ? default_model_path() : o.model;
   auto generator = Generator::load(model_path);
   ProgressBar bar("generate", o.quiet);
@@ -82,6 +84,8 @@ void add_generate_command(CLI::App& app) {
   cmd->add_option("--sflow-steps", o->params.sflow_steps, "S-Flow steps per further person")->capture_default_str();
   cmd->add_option("--guidance", o->params.guidance, "Classifier-free guidance scale")->capture_default_str();
   cmd->add_flag("--rk4", o->params.use_rk4, "Integrate with RK4 instead of Euler");
+  cmd->add_option("--precision", o->precision, "fp32, or bf16: matrix products in bfloat16 (faster with avx512_bf16)")
+      ->capture_default_str()->check(CLI::IsMember({"fp32", "bf16"}));
   cmd->add_flag("!--no-keep-apart", o->params.keep_apart,
                 "Keep the model's placement even where people overlap (default: shift them apart)");
   cmd->add_flag("!--no-solve", o->params.solve_skeleton,

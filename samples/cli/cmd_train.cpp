@@ -37,8 +37,21 @@ std::vector<std::string> parse_stages(const std::string& text) {
   return out;
 }
 
+// bf16 matrix products are fast only with the CPU's own bf16 instructions;
+// elsewhere oneDNN emulates them.
+bool cpu_has_bf16_instructions() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("flags", 0) == 0)
+      return line.find(" avx512_bf16") != std::string::npos || line.find(" amx_bf16") != std::string::npos;
+  return false;
+}
+
 void run_train(TrainCliOptions& o) {
   o.train.stages = parse_stages(o.stages);
+  if (o.train.precision == "bf16" && !o.train.resume && !cpu_has_bf16_instructions())
+    std::cerr << "umf: note: this CPU has no bf16 instructions (avx512_bf16); --precision bf16 may be slower than fp32\n";
   if (o.preset == "small") o.train.config = UmfConfig::default_small();
   else if (o.preset == "paper") o.train.config = UmfConfig::paper();
   else throw InvalidArgument("--preset must be small or paper, got '" + o.preset + "'");
@@ -103,6 +116,10 @@ void add_train_command(CLI::App& app) {
                   "Share of S-Flow batches taken from the corpus's group scenes (train split, 3+ people), which give "
                   "S-Flow several earlier people as context; 0 trains on pairs only")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--precision", t.precision,
+                  "fp32, or bf16: matrix products in bfloat16 under autocast, weights and losses in fp32 (about 2x "
+                  "faster with avx512_bf16); --resume keeps the run's own")
+      ->capture_default_str()->check(CLI::IsMember({"fp32", "bf16"}));
   cmd->add_option("--vae-batch", t.vae_batch, "VAE batch size")->capture_default_str();
   cmd->add_option("--flow-batch", t.flow_batch, "Flow batch size")->capture_default_str();
   cmd->add_option("--vae-lr", t.vae_lr, "VAE learning rate")->capture_default_str();

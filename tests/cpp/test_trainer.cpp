@@ -252,6 +252,64 @@ TEST_F(TrainerTest, GroupScenesTrainSFlowOnSeveralEarlierPeopleAndNothingElse) {
   for (const auto& p : x) EXPECT_TRUE(torch::equal(p.value(), *y.find(p.key()))) << p.key();
 }
 
+// The total loss of every step in a loss log.
+std::vector<double> total_losses_of(const fs::path& log) {
+  auto lines = lines_of(log);
+  std::vector<double> out;
+  for (size_t i = 1; i < lines.size(); ++i) {
+    std::stringstream row(lines[i]);
+    std::string step, total;
+    std::getline(row, step, ',');
+    std::getline(row, total, ',');
+    out.push_back(std::stod(total));
+  }
+  return out;
+}
+
+// With precision bf16 each step's forward pass runs under bf16 autocast. The
+// run follows the fp32 run's losses to within bf16's rounding, keeps its
+// weights in fp32, records its precision, and a resumed run keeps that
+// precision (whatever the resuming options say) and continues exactly.
+TEST_F(TrainerTest, Bf16PrecisionFollowsFp32AndResumesExactly) {
+  TrainOptions o = options("bf16");
+  o.precision = "bf16";
+  ASSERT_TRUE(train_model(o).finished);
+  auto fp32 = load_model(model_path("straight")), bf16 = load_model(model_path("bf16"));
+  EXPECT_EQ(fp32.metadata.training.at("precision"), "fp32");
+  EXPECT_EQ(bf16.metadata.training.at("precision"), "bf16");
+  for (const std::string stage : {"vae", "pflow", "sflow"}) {
+    auto a = total_losses_of(root / "straight" / "work" / ("loss_" + stage + ".csv"));
+    auto b = total_losses_of(root / "bf16" / "work" / ("loss_" + stage + ".csv"));
+    ASSERT_EQ(a.size(), 6u);
+    ASSERT_EQ(b.size(), 6u);
+    for (size_t s = 0; s < a.size(); ++s) EXPECT_NEAR(b[s], a[s], 0.02 * std::abs(a[s]) + 1e-4) << stage << " step " << s;
+    EXPECT_NE(a, b) << stage << ": the bf16 run rounded nothing";
+  }
+  bool any_differs = false;
+  auto pa = fp32.model->named_parameters(), pb = bf16.model->named_parameters();
+  for (const auto& p : pb) {
+    EXPECT_EQ(p.value().scalar_type(), torch::kFloat) << p.key();
+    any_differs = any_differs || !torch::equal(p.value(), *pa.find(p.key()));
+  }
+  EXPECT_TRUE(any_differs);
+
+  std::atomic<bool> stop{false};
+  TrainOptions first = options("bf16-resumed");
+  first.precision = "bf16";
+  first.stop = &stop;
+  first.progress = [&](const TrainProgress& p) {
+    if (p.stage == "vae" && p.step == 3) stop = true;
+  };
+  EXPECT_FALSE(train_model(first).finished);
+  TrainOptions second = options("bf16-resumed");  // precision fp32 here: the run's own bf16 is kept
+  second.resume = true;
+  ASSERT_TRUE(train_model(second).finished);
+  auto resumed = load_model(model_path("bf16-resumed"));
+  EXPECT_EQ(resumed.metadata.training.at("precision"), "bf16");
+  auto pr = resumed.model->named_parameters();
+  for (const auto& p : pb) EXPECT_TRUE(torch::equal(p.value(), *pr.find(p.key()))) << p.key();
+}
+
 TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {
   TrainOptions o = options("straight");  // its work folder holds a checkpoint
   ASSERT_TRUE(fs::exists(fs::path(o.work_dir) / "checkpoint.pt"));
@@ -269,6 +327,9 @@ TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {
   EXPECT_THROW(train_model(bad), InvalidArgument);
   bad = options("bad");
   bad.sflow_group_share = 1.5;
+  EXPECT_THROW(train_model(bad), InvalidArgument);
+  bad = options("bad");
+  bad.precision = "fp16";
   EXPECT_THROW(train_model(bad), InvalidArgument);
   EXPECT_FALSE(fs::exists(bad.out));
 }
@@ -613,6 +674,41 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
               all_walks, all_contacts);
   EXPECT_GT(all_hands, 0) << "the corpus should hold raised hands to count";
   EXPECT_GT(all_walks, 0) << "the corpus should hold walks to count";
+}
+
+// bf16 matrix products change the motion by rounding only: the same seed
+// still gives the same motion, the decoder's joints close to fp32's; a batch
+// needs one precision. (The joints are compared before the solve and the
+// separation: on this tiny model's wild skeletons their decisions amplify
+// millimetres into decimetres.)
+TEST_F(TrainerTest, GeneratorInBf16IsDeterministicAndFollowsFp32) {
+  auto g = Generator::load(model_path("straight"));
+  GenerateParams p = short_walk(2, 1.0f, 5);
+  p.solve_skeleton = false;
+  p.keep_apart = false;
+  Scene fp32 = g->generate(p);
+  p.bf16 = true;
+  Scene bf16 = g->generate(p), again = g->generate(p);
+  double sum = 0.0, fp32_spread = 0.0;
+  int64_t n = 0;
+  bool rounded = false;
+  for (int a = 0; a < 2; ++a)
+    for (int t = 0; t < fp32.num_frames(); ++t)
+      for (int j = 0; j < kNumJoints; ++j) {
+        const glm::vec3 x = fp32.agents[a].joints.frames[t][j], y = bf16.agents[a].joints.frames[t][j];
+        ASSERT_EQ(again.agents[a].joints.frames[t][j], y);
+        rounded = rounded || x != y;
+        sum += glm::length(x - y);
+        fp32_spread += glm::length(x - fp32.agents[a].joints.frames[t][0]);  // the joints' distance from the pelvis
+        ++n;
+      }
+  EXPECT_TRUE(rounded);
+  std::printf("bf16 against fp32: mean joint difference %.4f m; mean joint distance from the pelvis %.4f m\n", sum / n,
+              fp32_spread / n);
+  EXPECT_LT(sum / n, 0.01 * fp32_spread / n);  // measured 0.2%
+  std::vector<GenerateParams> mixed(2, p);
+  mixed[1].bf16 = false;
+  EXPECT_THROW(g->generate_batch(mixed), InvalidArgument);
 }
 
 TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {

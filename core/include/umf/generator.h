@@ -45,6 +45,10 @@ struct GenerateParams {
   // kinematics of `rotations`, as every exporter would write them. false
   // returns the decoder's joints, whose bones stretch and feet slide.
   bool solve_skeleton = true;
+  // Matrix products in bfloat16 (bf16 autocast; the rest in fp32): about
+  // twice as fast on a CPU with avx512_bf16, the motion differing from fp32's
+  // by rounding (docs/RESULTS.md). Still the same bytes for the same seed.
+  bool bf16 = false;
   int threads = 0;            // torch intra-op threads; 0 keeps the current setting
   // Called with (fraction done in [0, 1], stage name). May be empty.
   std::function<void(float, const std::string&)> progress;

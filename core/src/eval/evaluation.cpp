@@ -92,6 +92,7 @@ class SceneMaker {
         p.guidance = o_.guidance;
         p.keep_apart = o_.keep_apart;
         p.solve_skeleton = o_.solve_skeleton;
+        p.bf16 = o_.bf16;
         params.push_back(std::move(p));
       }
       for (auto& scene : g_.generate_batch(params)) {
@@ -486,7 +487,8 @@ EvalReport evaluate_model(const EvalOptions& o) {
                   {"budget", std::to_string(o.pflow_low_steps) + "/" + std::to_string(o.pflow_high_steps) + "/" +
                                  std::to_string(o.sflow_steps) + ", guidance " + std::to_string(o.guidance).substr(0, 4)},
                   {"keep apart", o.keep_apart ? "yes" : "no"},
-                  {"solved onto a skeleton", o.solve_skeleton ? "yes" : "no"}};
+                  {"solved onto a skeleton", o.solve_skeleton ? "yes" : "no"},
+                  {"precision", o.bf16 ? "bf16" : "fp32"}};
   MetricTable physics{"physics", "Physical metrics (lower is better; real motion for reference)", kPhysicsColumns, {}};
   auto physics_rows = [&](const std::string& what, const SetResult& r) {
     std::vector<Interval> real, gen;

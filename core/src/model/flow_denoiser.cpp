@@ -72,14 +72,14 @@ torch::Tensor FlowDenoiserImpl::forward(const torch::Tensor& z, const torch::Ten
   if (!options.text_tokens) {
     // Every token is real: no key mask is needed.
     auto seq = torch::cat({prefix + prefix_pos.unsqueeze(0), latent}, 1);           // [B, 3 + n, w]
-    return out->forward(stack->forward(seq, {}).slice(1, 3, 3 + n));                // [B, n, r]
+    return out->forward(stack->forward(seq, {}).slice(1, 3, 3 + n)).to(torch::kFloat);  // [B, n, r]
   }
   auto text = text_proj->forward(cond.tokens);                                      // [B, L, w]
   auto head = torch::cat({prefix, text}, 1) + prefix_pos.slice(0, 0, 3 + L).unsqueeze(0);
   auto seq = torch::cat({head, latent}, 1);                                         // [B, 3 + L + n, w]
   auto valid = torch::cat({torch::ones({B, 3}, torch::kBool), cond.valid, torch::ones({B, n}, torch::kBool)}, 1);
   seq = stack->forward(seq, valid);
-  return out->forward(seq.slice(1, 3 + L, 3 + L + n));                             // [B, n, r]
+  return out->forward(seq.slice(1, 3 + L, 3 + L + n)).to(torch::kFloat);           // [B, n, r]
 }
 
 torch::Tensor FlowDenoiserImpl::guided(const torch::Tensor& z, const torch::Tensor& t, const torch::Tensor& dataset,

@@ -10,6 +10,7 @@
 
 #include "umf/core/features.h"
 #include "umf/core/wordnet.h"
+#include "umf/model/bf16_autocast.h"
 #include "umf/model/latent_stats.h"
 #include "umf/model/model_file.h"
 #include "umf/retarget/agent_separation.h"
@@ -70,12 +71,14 @@ class ModelGenerator : public Generator {
     for (const auto& q : batch) {
       validate(q, mi);
       if (q.agents != p.agents || q.pflow_low_steps != p.pflow_low_steps || q.pflow_high_steps != p.pflow_high_steps ||
-          q.sflow_steps != p.sflow_steps || q.guidance != p.guidance || q.use_rk4 != p.use_rk4)
-        throw InvalidArgument("a generation batch needs one agent count, step budget and guidance for all its scenes");
+          q.sflow_steps != p.sflow_steps || q.guidance != p.guidance || q.use_rk4 != p.use_rk4 || q.bf16 != p.bf16)
+        throw InvalidArgument(
+            "a generation batch needs one agent count, step budget, guidance and precision for all its scenes");
     }
     const auto& c = m_.metadata.config;
     if (p.threads > 0) torch::set_num_threads(p.threads);
     torch::InferenceMode inference;
+    Bf16Autocast autocast(p.bf16);
     auto gen = at::make_generator<at::CPUGeneratorImpl>(p.seed);
     const int64_t B = static_cast<int64_t>(batch.size());
 

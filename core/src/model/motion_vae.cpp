@@ -67,7 +67,8 @@ VaeEncoding MotionVaeImpl::encode(const torch::Tensor& x, const torch::Tensor& v
   seq = seq + enc_pos.slice(0, 0, 2 * tokens + n).unsqueeze(0);
   seq = encoder->forward(seq, with_prefix(patch_valid(valid, B, T, patch), B, 2 * tokens, n));
   // dist: [B, 2p, h] -> [B, 2p, r]
-  auto dist = adapter_in->forward(seq.slice(1, 0, 2 * tokens));
+  // fp32 even under bf16 autocast: the KL term and the latents need the precision.
+  auto dist = adapter_in->forward(seq.slice(1, 0, 2 * tokens)).to(torch::kFloat);
   // The log-variance starts far below 0: with unit posterior noise at
   // initialisation the decoder learns to ignore z before the encoder can shrink
   // it (posterior collapse); a small initial noise keeps z informative.
@@ -88,7 +89,7 @@ torch::Tensor MotionVaeImpl::decode(const torch::Tensor& z, int64_t frames, cons
   auto queries = torch::zeros({B, n, h}, z.options());
   auto seq = torch::cat({adapter_out->forward(z), queries}, 1) + dec_pos.slice(0, 0, tokens + n).unsqueeze(0);
   seq = decoder->forward(seq, with_prefix(patch_valid(valid, B, frames, patch), B, tokens, n));
-  auto out = final->forward(seq.slice(1, tokens, tokens + n));
+  auto out = final->forward(seq.slice(1, tokens, tokens + n)).to(torch::kFloat);  // fp32 under bf16 autocast too
   if (patch == 1) return out;
   return out.reshape({B, n * patch, out.size(2) / patch}).slice(1, 0, frames);
 }

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <unordered_set>
@@ -22,6 +23,7 @@
 #include "umf/core/features.h"
 #include "umf/core/wordnet.h"
 #include "umf/core/seed_mix.h"
+#include "umf/model/bf16_autocast.h"
 #include "umf/model/latent_stats.h"
 #include "umf/model/model_file.h"
 
@@ -520,6 +522,8 @@ TrainSummary train_model(const TrainOptions& o) {
   if (o.warm_start && o.init_from.empty()) throw InvalidArgument("--warm-start needs --init-from: the model to start from");
   if (!(o.sflow_group_share >= 0.0 && o.sflow_group_share <= 1.0))
     throw InvalidArgument("the S-Flow group share must be in [0, 1]");
+  if (o.precision != "fp32" && o.precision != "bf16")
+    throw InvalidArgument("unknown precision '" + o.precision + "' (expected fp32 or bf16)");
   if (o.threads > 0) torch::set_num_threads(o.threads);
   keep_training_buffers_on_the_heap();
 
@@ -541,8 +545,11 @@ TrainSummary train_model(const TrainOptions& o) {
                                {"clips", corpus.captions.size()},
                                {"sequences", corpus.sequences.size()},
                                {"group_scenes", corpus.group_people.size()},
-                               {"seed", o.seed}};
+                               {"seed", o.seed},
+                               {"precision", o.precision}};
   }
+  // Read from the run's record, so that --resume keeps it without the flag.
+  const bool bf16 = state.metadata.training.value("precision", std::string("fp32")) == "bf16";
   const UmfConfig& config = state.metadata.config;
   torch::manual_seed(o.seed);  // the initial weights come from the seed too
   UmfModel model(config);
@@ -654,6 +661,9 @@ TrainSummary train_model(const TrainOptions& o) {
       for (auto& p : params) p.mutable_grad() = torch::Tensor();
       std::vector<double> values;
       torch::Tensor loss;
+      // The backward pass runs outside autocast, as autocast requires.
+      std::optional<Bf16Autocast> autocast;
+      autocast.emplace(bf16);
       if (stage == "vae") {
         auto [x, valid] = vae_batch(corpus, o.vae_batch, o.min_frames, config.max_frames, rng);
         const UmfConfig weights = geometric_warmup(config, step, total, vae_warmup);
@@ -729,6 +739,7 @@ TrainSummary train_model(const TrainOptions& o) {
         loss = l.total;
         values = {l.total.item<double>(), l.transformation.item<double>(), l.reconstruction.item<double>(), 1.0};
       }
+      autocast.reset();
       if (!std::isfinite(values[0]))
         throw Error("training diverged at " + stage + " step " + std::to_string(step) + " (loss is not finite)");
       loss.backward();

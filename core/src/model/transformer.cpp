@@ -18,7 +18,8 @@ torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Te
   auto scores = torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(dh)));
   if (key_valid.defined())
     scores = scores.masked_fill(key_valid.logical_not().view({B, 1, 1, L}), -std::numeric_limits<float>::infinity());
-  auto weights = torch::softmax(scores, -1);
+  // In fp32 under bf16 autocast (training with --precision bf16) as well.
+  auto weights = torch::softmax(scores, -1, torch::kFloat);
   if (dropout > 0.0 && is_training()) weights = torch::dropout(weights, dropout, true);
   // [B, H, L, dh] -> [B, L, d]
   auto y = torch::matmul(weights, v).transpose(1, 2).reshape({B, L, d});
@@ -36,6 +37,9 @@ TransformerBlockImpl::TransformerBlockImpl(const TransformerOptions& o) : option
 
 torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, const torch::Tensor& key_valid) {
   // x: [B, L, d] -> [B, L, d]
+  // The residual stream and the layer norms stay fp32 when bf16 autocast
+  // hands a block a projection's bf16 output.
+  if (x.scalar_type() != torch::kFloat) return forward(x.to(torch::kFloat), key_valid);
   auto feed = [&](const torch::Tensor& h) { return drop->forward(ff2->forward(torch::gelu(ff1->forward(h)))); };
   if (options.norm_first) {
     auto h = x + drop->forward(attn->forward(norm1->forward(x), key_valid));

@@ -62,6 +62,7 @@ struct EvalOptions {
   float guidance = 3.0f;
   bool keep_apart = true;         // the generator's separation of overlapping people
   bool solve_skeleton = true;     // the generator's bone-length-true solve with planted feet
+  bool bf16 = false;              // the generator's bf16 matrix products (GenerateParams::bf16)
   int generation_batch = 32;      // scenes per pass of the networks
   uint64_t seed = 1;
   int threads = 0;                // torch threads; 0 keeps the current setting

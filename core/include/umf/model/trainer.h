@@ -67,6 +67,11 @@ struct TrainOptions {
   // does from the third person on. Without group scenes every batch is a pair.
   // 0.25 spaced groups and kept pairs apart better than 0.5 (docs/RESULTS.md).
   double sflow_group_share = 0.25;
+  // "fp32", or "bf16": each step's forward pass under bf16 autocast (the
+  // matrix products in bfloat16; weights, optimizer, layer norms, softmax and
+  // losses in fp32). About 2x faster per step on a CPU with avx512_bf16
+  // (docs/RESULTS.md). A resumed run keeps the precision it was started with.
+  std::string precision = "fp32";
   std::string wordnet_dir = "/usr/share/wordnet";  // empty: no vocabulary widening
   std::function<void(const TrainProgress&)> progress;
   // When set and true the run writes its checkpoint and returns early.

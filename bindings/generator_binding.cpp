@@ -59,7 +59,8 @@ std::pair<int, int> step_pair(const py::object& steps) {
 
 Scene generate(PyGenerator& g, const std::string& prompt, int agents, float seconds, uint64_t seed,
                const py::object& pflow_steps, int sflow_steps, float guidance, int threads,
-               const py::object& progress, CancelToken* cancel, bool keep_apart, bool solve_skeleton) {
+               const py::object& progress, CancelToken* cancel, bool keep_apart, bool solve_skeleton,
+               const std::string& precision) {
   GenerateParams p = default_generate_params();
   p.prompt = prompt;
   p.agents = agents;
@@ -70,6 +71,9 @@ Scene generate(PyGenerator& g, const std::string& prompt, int agents, float seco
   p.guidance = guidance;
   p.keep_apart = keep_apart;
   p.solve_skeleton = solve_skeleton;
+  if (precision != "fp32" && precision != "bf16")
+    throw InvalidArgument("precision must be 'fp32' or 'bf16', got '" + precision + "'");
+  p.bf16 = precision == "bf16";
   if (threads < 0) throw InvalidArgument("threads must be >= 0 (0: all cores)");
   // Inside Blender torch would otherwise run on one thread: always say how many.
   p.threads = threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
@@ -124,10 +128,13 @@ void bind_generator(py::module_& m) {
            "A Scene for the prompt. Releases the GIL while working; threads=0 uses every core. progress(fraction,\n"
            "stage) is called with increasing fractions; returning False or raising cancels (umf.Cancelled).\n"
            "keep_apart=False keeps the model's placement where people overlap; solve_skeleton=False returns the\n"
-           "decoder's joints instead of their bone-length-true solve with planted feet.", py::arg("prompt"), py::arg("agents") = 1, py::arg("seconds") = 6.0f,
+           "decoder's joints instead of their bone-length-true solve with planted feet. precision='bf16' runs the\n"
+           "matrix products in bfloat16 (faster on CPUs with avx512_bf16; the motion differs by rounding).",
+           py::arg("prompt"), py::arg("agents") = 1, py::arg("seconds") = 6.0f,
            py::arg("seed") = 0, py::arg("pflow_steps") = py::make_tuple(45, 5), py::arg("sflow_steps") = 10,
            py::arg("guidance") = 3.0f, py::arg("threads") = 0, py::arg("progress") = py::none(),
-           py::arg("cancel") = py::none(), py::arg("keep_apart") = true, py::arg("solve_skeleton") = true);
+           py::arg("cancel") = py::none(), py::arg("keep_apart") = true, py::arg("solve_skeleton") = true,
+           py::arg("precision") = "fp32");
 }
 
 }  // namespace umf::python

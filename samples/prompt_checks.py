@@ -119,6 +119,7 @@ def run(args):
                     cmd.append("--no-keep-apart")
                 if args.no_solve:
                     cmd.append("--no-solve")
+                cmd += ["--precision", args.precision]
                 done = subprocess.run(cmd, capture_output=True, text=True)
                 if done.returncode != 0:
                     sys.exit(f"umf generate failed for '{prompt}': {done.stderr}")
@@ -150,6 +151,8 @@ def main():
                         help="check the model's own placement (no separation of overlapping people)")
     parser.add_argument("--no-solve", action="store_true",
                         help="check the decoder's own joints (no bone-length-true solve, feet not planted)")
+    parser.add_argument("--precision", choices=["fp32", "bf16"], default="fp32",
+                        help="the generator's matrix products (umf generate --precision)")
     run(parser.parse_args())
 
 

@@ -102,6 +102,17 @@ def test_same_seed_same_arrays_different_seed_differs(generator):
     assert not np.array_equal(a.positions, c.positions)
 
 
+def test_bf16_is_deterministic_and_close_to_fp32(generator):
+    kwargs = dict(agents=2, seconds=2.0, seed=4, keep_apart=False, solve_skeleton=False)
+    fp32 = generator.generate("two people wave", **kwargs)
+    bf16 = generator.generate("two people wave", precision="bf16", **kwargs)
+    again = generator.generate("two people wave", precision="bf16", **kwargs)
+    np.testing.assert_array_equal(bf16.positions, again.positions)
+    assert not np.array_equal(fp32.positions, bf16.positions)
+    # Rounding only: millimetres on this model, against joints spread over a metre.
+    assert np.linalg.norm(fp32.positions - bf16.positions, axis=-1).mean() < 0.01
+
+
 def test_progress_increases_to_one(generator):
     calls = []
     generator.generate("a person jumps", agents=3, seconds=2.0, seed=1, progress=lambda f, s: calls.append((f, s)))
@@ -155,6 +166,8 @@ def test_bad_input_raises_documented_exceptions(generator, tmp_path):
         generator.generate("a person walks", seconds=1000.0)
     with pytest.raises(umf.InvalidArgument, match="threads"):
         generator.generate("a person walks", seconds=2.0, threads=-1)
+    with pytest.raises(umf.InvalidArgument, match="precision"):
+        generator.generate("a person walks", seconds=2.0, precision="fp16")
     missing = tmp_path / "missing.umf"
     with pytest.raises(umf.DataError, match="missing.umf") as e:
         umf.Generator(str(missing))

@@ -77,11 +77,14 @@ class Generator:
     def generate(self, prompt: str, agents: int = 1, seconds: float = 6.0, seed: int = 0,
                  pflow_steps: Tuple[int, int] = (45, 5), sflow_steps: int = 10, guidance: float = 3.0,
                  threads: int = 0, progress: Optional[ProgressCallback] = None,
-                 cancel: Optional[CancelToken] = None, keep_apart: bool = True) -> Scene:
+                 cancel: Optional[CancelToken] = None, keep_apart: bool = True,
+                 solve_skeleton: bool = True, precision: str = "fp32") -> Scene:
         """Generates a scene. The GIL is released while the core works. threads=0 uses every core
         (os.cpu_count()). progress(fraction, stage) is called with increasing fractions from the
         generating thread; returning False or raising cancels. keep_apart=False keeps the model's
-        placement where people overlap. Raises InvalidArgument, Cancelled."""
+        placement where people overlap; solve_skeleton=False returns the decoder's joints.
+        precision="bf16" runs the matrix products in bfloat16 (faster on CPUs with avx512_bf16).
+        Raises InvalidArgument, Cancelled."""
 
 RigLike = Union[None, str, PathLike, Dict[str, Any]]
 BoneMapLike = Union[str, Dict[str, str]]

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "number_checks.h"
 #include "umf/atomic_file.h"
 #include "umf/core/error.h"
 #include "umf/core/features.h"
@@ -124,10 +125,10 @@ void add_data_bvh_command(CLI::App& data) {
       ->required();
   cmd->add_option("--out", o->out, "Output .bvh file")->required();
   cmd->add_option("--id", o->id, "Clip ID when --clip is a data-set folder");
-  cmd->add_option("--person", o->person, "InterHuman person number")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--person", o->person, "InterHuman person number")->capture_default_str()->check(at_least(1));
   cmd->add_option("--source-fps", o->source_fps, "Frame rate of an .npy source (default 20 for joints, 30 for features)")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--fps", o->fps, "Output frame rate (default: the source's)")->check(CLI::NonNegativeNumber);
+      ->check(at_least(0));
+  cmd->add_option("--fps", o->fps, "Output frame rate (default: the source's)")->check(at_least(0));
   cmd->add_option("--units", o->units, "Output length unit")->capture_default_str()->check(CLI::IsMember({"m", "cm"}));
   cmd->add_option("--positions-json", o->positions_json,
                   "Also write the output's joint world positions (metres) as read back by the BVH reader");

@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.h"
+#include "number_checks.h"
 #include "progress_bar.h"
 #include "umf/core/choreography.h"
 
@@ -16,15 +17,15 @@ void add_data_synth_command(CLI::App& data) {
   cmd->add_option("--out", options->out_dir, "Output folder")->required();
   cmd->add_option("--seed", options->seed, "Corpus seed; the same seed gives byte-identical files")->capture_default_str();
   cmd->add_option("--singles", options->singles, "Single-person clips (HumanML3D format, 20 fps)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->capture_default_str()->check(at_least(0));
   cmd->add_option("--pairs", options->pairs, "Two-person scenes (InterHuman format, 30 fps)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->capture_default_str()->check(at_least(0));
   cmd->add_option("--groups", options->groups, "Group scenes of 3-10 people in the test split (the zero-shot evaluation)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->capture_default_str()->check(at_least(0));
   cmd->add_option("--train-groups", options->train_groups,
                   "Further group scenes in the train split (S-Flow trains on them with several earlier people)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
-  cmd->add_option("--threads", options->threads, "Worker threads")->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(at_least(0));
+  cmd->add_option("--threads", options->threads, "Worker threads")->capture_default_str()->check(at_least(1));
   cmd->callback([options]() {
     CorpusOptions o = *options;
     auto bar = std::make_shared<ProgressBar>("synth");

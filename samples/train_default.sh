@@ -2,19 +2,23 @@
 # The recipe of the embedded default model: generate the synthetic corpus
 # (seed 1, with 1,000 group scenes in the train split for S-Flow), then train
 # every stage of the small preset on 2 CPU threads (UMF_TRAIN_THREADS=1 is
-# steadier when other work shares the machine):
+# steadier when other work shares the machine), with bf16 matrix products
+# (--precision bf16, about 2x faster per step on a CPU with avx512_bf16):
 #   1. the VAE, 2,200 steps;
 #   2. the same VAE 2,200 steps further (--warm-start: a second cosine cycle,
 #      seed 2 for another batch order); it keeps jumps and raised hands that
 #      the first 2,200 steps lose (samples/models/MODEL_CARD.md);
-#   3. the text encoder, P-Flow and S-Flow on that VAE; a quarter of S-Flow's
+#   3. the same VAE 2,400 steps further with the pose term (lambda_pose 1):
+#      the arms reach where they should, so a handshake's hands meet; started
+#      from stage 2, which has learned the gestures, the term keeps them;
+#   4. the text encoder, P-Flow and S-Flow on that VAE; a quarter of S-Flow's
 #      batches come from the group scenes (2-9 earlier people as context).
 # Re-running continues an interrupted run exactly (checkpoint + --resume).
 #
 #   bash samples/train_default.sh [WORK_DIR]
 #
 # Writes WORK_DIR/corpus, WORK_DIR/train-vae, WORK_DIR/train-vae-further,
-# WORK_DIR/train-flows (checkpoint.pt, loss_*.csv each) and
+# WORK_DIR/train-vae-pose, WORK_DIR/train-flows (checkpoint.pt, loss_*.csv each) and
 # WORK_DIR/umf-default.umf; copy the latter to samples/models/ to embed it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -39,12 +43,15 @@ train() {
   local resume=()
   [ -f "$dir/checkpoint.pt" ] && resume=(--resume)
   "$umf" train --data "$work/corpus" --work "$dir" --out "$out" --preset small --threads "$threads" \
-    --checkpoint-every 100 "$@" "${resume[@]}"
+    --precision bf16 --checkpoint-every 100 "$@" "${resume[@]}"
 }
 
 train "$work/train-vae" "$work/vae-first.umf" --stages vae --seed 1 --vae-steps 2200 --vae-batch 32 --vae-lr 2e-4
 train "$work/train-vae-further" "$work/vae.umf" --stages vae --seed 2 --vae-steps 2200 --vae-batch 32 --vae-lr 2e-4 \
   --init-from "$work/vae-first.umf" --warm-start
+echo '{"lambda_pose": 1}' > "$work/pose-term.json"
+train "$work/train-vae-pose" "$work/vae-pose.umf" --stages vae --seed 3 --vae-steps 2400 --vae-batch 32 --vae-lr 2e-4 \
+  --init-from "$work/vae.umf" --warm-start --config "$work/pose-term.json"
 train "$work/train-flows" "$work/umf-default.umf" --stages pflow,sflow --seed 1 \
   --pflow-steps 3200 --sflow-steps 1600 --flow-batch 64 --flow-lr 2e-4 --sflow-group-share 0.25 \
-  --init-from "$work/vae.umf"
+  --init-from "$work/vae-pose.umf" --config "$work/pose-term.json"

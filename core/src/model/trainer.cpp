@@ -662,8 +662,7 @@ TrainSummary train_model(const TrainOptions& o) {
       std::vector<double> values;
       torch::Tensor loss;
       // The backward pass runs outside autocast, as autocast requires.
-      std::optional<Bf16Autocast> autocast;
-      autocast.emplace(bf16);
+      std::optional<Bf16Autocast> autocast(std::in_place, bf16);
       if (stage == "vae") {
         auto [x, valid] = vae_batch(corpus, o.vae_batch, o.min_frames, config.max_frames, rng);
         const UmfConfig weights = geometric_warmup(config, step, total, vae_warmup);

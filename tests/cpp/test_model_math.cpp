@@ -45,6 +45,12 @@ TEST(ModelConfig, FilesWithoutFlowTextTokensKeepEveryTextToken) {
   EXPECT_EQ(with_pose.get<UmfConfig>().lambda_pose, 0.5);
   j.erase("lambda_pose");
   EXPECT_EQ(j.get<UmfConfig>().lambda_pose, 0.0);
+  // Files written before the S-Flow group token existed have none.
+  nlohmann::json with_token = UmfConfig::default_small();
+  with_token["sflow_group_token"] = true;
+  EXPECT_TRUE(with_token.get<UmfConfig>().sflow_group_token);
+  j.erase("sflow_group_token");
+  EXPECT_FALSE(j.get<UmfConfig>().sflow_group_token);
   // Any other missing field is still an error.
   j.erase("flow_width");
   EXPECT_THROW(j.get<UmfConfig>(), nlohmann::json::exception);
@@ -52,6 +58,11 @@ TEST(ModelConfig, FilesWithoutFlowTextTokensKeepEveryTextToken) {
 
 TEST(ModelConfig, RejectsInconsistentSizesAndMissingFields) {
   UmfConfig c;
+  c.sflow_group_token = true;
+  EXPECT_NO_THROW(c.validate());
+  c.sflow_share_pflow = true;  // the shared transformer has P-Flow's tokens only
+  EXPECT_THROW(c.validate(), InvalidArgument);
+  c = UmfConfig{};
   c.latent_tokens = 12;
   EXPECT_THROW(c.validate(), InvalidArgument);
   c = UmfConfig{};

@@ -25,6 +25,7 @@ FlowDenoiserOptions FlowDenoiserOptions::sflow(const UmfConfig& c) {
   FlowDenoiserOptions o = pflow(c);
   o.layers = c.sflow_layers;
   o.levels = 1;
+  if (c.sflow_group_token) o.num_datasets = c.num_datasets + 1;
   return o;
 }
 

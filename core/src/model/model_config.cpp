@@ -15,7 +15,7 @@ namespace umf {
   X(sflow_layers) X(flow_heads) X(flow_ff) X(flow_dropout) X(num_datasets)                \
   X(adapter_width) X(adapter_layers) X(adapter_heads) X(max_agents) X(pyramid_stages)     \
   X(gamma) X(text_dropout) X(lambda_recon) X(sflow_context_recon) X(sflow_use_adapter)    \
-  X(sflow_share_pflow) X(flow_text_tokens) X(pflow_steps) X(sflow_steps) X(guidance)
+  X(sflow_share_pflow) X(sflow_group_token) X(flow_text_tokens) X(pflow_steps) X(sflow_steps) X(guidance)
 
 void to_json(nlohmann::json& j, const UmfConfig& c) {
   j = nlohmann::json::object();
@@ -30,6 +30,8 @@ void from_json(const nlohmann::json& j, UmfConfig& c) {
   if (filled.is_object() && !filled.contains("flow_text_tokens")) filled["flow_text_tokens"] = true;
   // Files written before lambda_pose existed were trained without it.
   if (filled.is_object() && !filled.contains("lambda_pose")) filled["lambda_pose"] = 0.0;
+  // Files written before sflow_group_token existed had one S-Flow token for every context.
+  if (filled.is_object() && !filled.contains("sflow_group_token")) filled["sflow_group_token"] = false;
 #define UMF_READ(f) filled.at(#f).get_to(c.f);
   UMF_CONFIG_FIELDS(UMF_READ)
 #undef UMF_READ
@@ -63,6 +65,8 @@ void UmfConfig::validate() const {
           "every transformer needs at least one layer");
   require(adapter_heads > 0 && adapter_width % adapter_heads == 0, "adapter_width must be divisible by adapter_heads");
   require(num_datasets >= 1 && max_agents >= 2, "num_datasets >= 1 and max_agents >= 2");
+  require(!(sflow_group_token && sflow_share_pflow),
+          "sflow_group_token needs S-Flow's own transformer (sflow_share_pflow is set)");
   require(pyramid_stages >= 1, "pyramid_stages must be at least 1");
   require(vae_frame_patch >= 1 && vae_frame_patch <= 16, "vae_frame_patch must lie in [1, 16]");
   require(grid_side() % (1 << (pyramid_stages - 1)) == 0,

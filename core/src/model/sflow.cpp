@@ -48,6 +48,11 @@ torch::Tensor SFlowImpl::context(const torch::Tensor& prev) {
   return adapter ? adapter->forward(prev) : prev.select(1, prev.size(1) - 1);
 }
 
+torch::Tensor SFlowImpl::context_tokens(const torch::Tensor& dataset, int64_t context_agents) const {
+  if (!config.sflow_group_token || context_agents < 2) return dataset;
+  return torch::full_like(dataset, config.num_datasets);
+}
+
 SFlowLoss SFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, const torch::Tensor& prev,
                                    const torch::Tensor& target, const torch::Tensor& dataset,
                                    c10::optional<at::Generator> gen) {
@@ -55,6 +60,7 @@ SFlowLoss SFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, 
   const int64_t B = target.size(0);
   auto cond = text->drop(text->forward(ids), config.text_dropout, gen);
   auto C = context(prev);
+  const auto tokens = context_tokens(dataset, prev.size(1));
   auto t = torch::rand({B}, gen, target.options());
   auto tb = t.view({B, 1, 1});
   auto w_react = tb * target + (1.0 - tb) * C;  // eq. 13
@@ -63,12 +69,12 @@ SFlowLoss SFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, 
     auto eps = torch::randn(target.sizes(), gen, target.options());
     auto w_cont = tb * C + (1.0 - tb) * eps;  // eq. 15
     // Both paths in one batched forward.
-    auto v = denoiser->forward(torch::cat({w_react, w_cont}), torch::cat({t, t}), torch::cat({dataset, dataset}),
+    auto v = denoiser->forward(torch::cat({w_react, w_cont}), torch::cat({t, t}), torch::cat({tokens, tokens}),
                                cat_conditions(cond, cond), level);
     l.transformation = torch::mse_loss(v.slice(0, 0, B), target - C);    // eq. 14
     l.reconstruction = torch::mse_loss(v.slice(0, B, 2 * B), C - eps);   // eq. 16
   } else {
-    l.transformation = torch::mse_loss(denoiser->forward(w_react, t, dataset, cond, level), target - C);
+    l.transformation = torch::mse_loss(denoiser->forward(w_react, t, tokens, cond, level), target - C);
     l.reconstruction = torch::zeros({}, target.options());
   }
   l.total = l.transformation + config.lambda_recon * l.reconstruction;
@@ -80,9 +86,10 @@ torch::Tensor SFlowImpl::sample(const torch::Tensor& prev, const TextCondition& 
   // prev: [B, A, p, r] -> W: [B, p, r]
   if (o.steps.size() != 1) throw InvalidArgument("S-Flow: one step budget (T_S) expected");
   auto C = context(prev);
+  const auto tokens = context_tokens(dataset, prev.size(1));
   VelocityField field = [&](const torch::Tensor& x, double t) {
     if (o.after_evaluation) o.after_evaluation();
-    return denoiser_velocity(denoiser, x, t, dataset, cond_pair, o.guidance, level);
+    return denoiser_velocity(denoiser, x, t, tokens, cond_pair, o.guidance, level);
   };
   return integrate(o.method, field, C, 0.0, 1.0, o.steps[0]);
 }

@@ -73,6 +73,11 @@ struct UmfConfig {
   bool sflow_context_recon = true;  // false: L_trans only
   bool sflow_use_adapter = true;    // false: C is the previous agent's latent itself
   bool sflow_share_pflow = false;   // true: S-Flow runs P-Flow's transformer
+  // true: S-Flow gets one more data-set token, used whenever two or more
+  // earlier people are its context (groups), so that what it learns from
+  // group scenes does not pull a pair's second person along (false in files
+  // written before this field existed).
+  bool sflow_group_token = false;
 
   // ---- sampling defaults
   std::vector<int> pflow_steps = {45, 5};  // per stage, lowest resolution first

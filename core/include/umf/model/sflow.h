@@ -47,6 +47,11 @@ struct SFlowImpl : torch::nn::Module {
   // prev: [B, A, p, r] -> C: [B, p, r] (the last agent's latent without the adapter).
   torch::Tensor context(const torch::Tensor& prev);
 
+  // The data-set tokens S-Flow sees for a context of `context_agents` people:
+  // `dataset` itself, or the group token (num_datasets) from two people on
+  // when config.sflow_group_token is set.
+  torch::Tensor context_tokens(const torch::Tensor& dataset, int64_t context_agents) const;
+
   // ids: [B, L]; prev: [B, A, p, r] earlier agents; target: [B, p, r] the reaction W.
   SFlowLoss training_loss(TextEncoder& text, const torch::Tensor& ids, const torch::Tensor& prev,
                           const torch::Tensor& target, const torch::Tensor& dataset,

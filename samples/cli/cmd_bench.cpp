@@ -12,6 +12,7 @@
 #include <torch/torch.h>
 
 #include "commands.h"
+#include "precision_option.h"
 #include "umf/generator.h"
 #include "umf/model/model_file.h"
 
@@ -229,8 +230,7 @@ void add_bench_command(CLI::App& app) {
   cmd->add_option("--repeats", o->repeats, "Timed runs per figure (the median is printed)")->capture_default_str();
   cmd->add_option("--threads", o->threads, "CPU threads")->capture_default_str();
   cmd->add_option("--prompt", o->prompt, "Prompt used for every run")->capture_default_str();
-  cmd->add_option("--precision", o->precision, "fp32, or bf16: matrix products in bfloat16")
-      ->capture_default_str()->check(CLI::IsMember({"fp32", "bf16"}));
+  add_precision_option(cmd, o->precision, "fp32, or bf16: matrix products in bfloat16");
   cmd->callback([o]() { run_bench(*o); });
 }
 

@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.h"
+#include "precision_option.h"
 #include "progress_bar.h"
 #include "umf/atomic_file.h"
 #include "umf/core/error.h"
@@ -84,8 +85,7 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--pflow-steps", o->pflow_steps, "P-Flow steps LOW,HIGH")->capture_default_str();
   cmd->add_option("--sflow-steps", e.sflow_steps, "S-Flow steps per further agent")->capture_default_str();
   cmd->add_option("--guidance", e.guidance, "Classifier-free guidance scale")->capture_default_str();
-  cmd->add_option("--precision", o->precision, "fp32, or bf16: the generator's matrix products in bfloat16")
-      ->capture_default_str()->check(CLI::IsMember({"fp32", "bf16"}));
+  add_precision_option(cmd, o->precision, "fp32, or bf16: the generator's matrix products in bfloat16");
   cmd->add_flag("!--no-keep-apart", e.keep_apart, "Measure the model's own placement, without the generator's separation");
   cmd->add_flag("!--no-solve", e.solve_skeleton,
                 "Measure the decoder's own joints, without the generator's bone-length-true solve and planted feet");

@@ -9,6 +9,7 @@
 
 #include "commands.h"
 #include "export_flags.h"
+#include "precision_option.h"
 #include "progress_bar.h"
 #include "umf/generator.h"
 
@@ -84,8 +85,7 @@ void add_generate_command(CLI::App& app) {
   cmd->add_option("--sflow-steps", o->params.sflow_steps, "S-Flow steps per further person")->capture_default_str();
   cmd->add_option("--guidance", o->params.guidance, "Classifier-free guidance scale")->capture_default_str();
   cmd->add_flag("--rk4", o->params.use_rk4, "Integrate with RK4 instead of Euler");
-  cmd->add_option("--precision", o->precision, "fp32, or bf16: matrix products in bfloat16 (faster with avx512_bf16)")
-      ->capture_default_str()->check(CLI::IsMember({"fp32", "bf16"}));
+  add_precision_option(cmd, o->precision, "fp32, or bf16: matrix products in bfloat16 (faster with avx512_bf16)");
   cmd->add_flag("!--no-keep-apart", o->params.keep_apart,
                 "Keep the model's placement even where people overlap (default: shift them apart)");
   cmd->add_flag("!--no-solve", o->params.solve_skeleton,

@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.h"
+#include "precision_option.h"
 #include "progress_bar.h"
 #include "umf/core/error.h"
 #include "umf/model/trainer.h"
@@ -116,10 +117,9 @@ void add_train_command(CLI::App& app) {
                   "Share of S-Flow batches taken from the corpus's group scenes (train split, 3+ people), which give "
                   "S-Flow several earlier people as context; 0 trains on pairs only")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
-  cmd->add_option("--precision", t.precision,
-                  "fp32, or bf16: matrix products in bfloat16 under autocast, weights and losses in fp32 (about 2x "
-                  "faster with avx512_bf16); --resume keeps the run's own")
-      ->capture_default_str()->check(CLI::IsMember({"fp32", "bf16"}));
+  add_precision_option(cmd, t.precision,
+                       "fp32, or bf16: matrix products in bfloat16 under autocast, weights and losses in fp32 (about "
+                       "2x faster with avx512_bf16); --resume keeps the run's own");
   cmd->add_option("--vae-batch", t.vae_batch, "VAE batch size")->capture_default_str();
   cmd->add_option("--flow-batch", t.flow_batch, "Flow batch size")->capture_default_str();
   cmd->add_option("--vae-lr", t.vae_lr, "VAE learning rate")->capture_default_str();

@@ -3,8 +3,9 @@
 seeds through `umf generate` and measures the named action on the joints:
 walking moves the body forward, jumping lifts the pelvis, waving raises the
 named hand above the shoulder, kicking lifts the named foot, sitting lowers
-the pelvis, shaking hands brings two right hands together; people keep apart
-and stay on the ground.
+the pelvis, shaking hands brings two right hands together, a third person
+walks up to a pair and raises a hand; people keep apart and stay on the
+ground.
 
     python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--json out.json] [--no-keep-apart] [--no-solve]
 
@@ -74,6 +75,17 @@ def right_hands_distance(agents):
     return float(np.linalg.norm(agents[0][:, J["right_wrist"]] - agents[1][:, J["right_wrist"]], axis=1).min())
 
 
+def approach_to_first_two(agents):
+    """How much closer the third person's pelvis gets to the midpoint of the first two (at the end)."""
+    meeting = 0.5 * (agents[0][-1, J["pelvis"], [0, 2]] + agents[1][-1, J["pelvis"], [0, 2]])
+    third = agents[2][:, J["pelvis"], [0, 2]]
+    return float(np.linalg.norm(third[0] - meeting) - np.linalg.norm(third[-1] - meeting))
+
+
+def either_hand_above_shoulder(p):
+    return max(hand_above_shoulder(p, "left"), hand_above_shoulder(p, "right"))
+
+
 # (prompt, agents, seconds, [(check name, function of agents -> (value, passed))])
 CASES = [
     ("someone strolls forward", 1, 5, [("moves forward > 1 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > 1.0))]),
@@ -100,6 +112,12 @@ CASES = [
         ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3)),
         ("first person moves forward > 1 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > 1.0))]),
     ("three people stand in a circle", 3, 5, [
+        ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))]),
+    ("two people shake hands, then a third walks up and waves", 3, 6, [
+        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        ("third: a hand above the shoulder > 15% of frames",
+         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
         ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))]),
 ]
 GROUND = ("feet on the ground (median lowest foot joint in [-3, 10] cm)",

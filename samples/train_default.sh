@@ -11,8 +11,9 @@
 #   3. the same VAE 2,400 steps further with the pose term (lambda_pose 1):
 #      the arms reach where they should, so a handshake's hands meet; started
 #      from stage 2, which has learned the gestures, the term keeps them;
-#   4. the text encoder, P-Flow and S-Flow on that VAE; a quarter of S-Flow's
-#      batches come from the group scenes (2-9 earlier people as context).
+#   4. the text encoder, P-Flow and S-Flow on that VAE; half of S-Flow's
+#      3,200 batches come from the group scenes (2-9 earlier people as
+#      context), which S-Flow tells from pairs by its group token.
 # Re-running continues an interrupted run exactly (checkpoint + --resume).
 #
 #   bash samples/train_default.sh [WORK_DIR]
@@ -52,6 +53,7 @@ train "$work/train-vae-further" "$work/vae.umf" --stages vae --seed 2 --vae-step
 echo '{"lambda_pose": 1}' > "$work/pose-term.json"
 train "$work/train-vae-pose" "$work/vae-pose.umf" --stages vae --seed 3 --vae-steps 2400 --vae-batch 32 --vae-lr 2e-4 \
   --init-from "$work/vae.umf" --warm-start --config "$work/pose-term.json"
+echo '{"lambda_pose": 1, "sflow_group_token": true}' > "$work/flows.json"
 train "$work/train-flows" "$work/umf-default.umf" --stages pflow,sflow --seed 1 \
-  --pflow-steps 3200 --sflow-steps 1600 --flow-batch 64 --flow-lr 2e-4 --sflow-group-share 0.25 \
-  --init-from "$work/vae-pose.umf" --config "$work/pose-term.json"
+  --pflow-steps 3200 --sflow-steps 3200 --flow-batch 64 --flow-lr 2e-4 --sflow-group-share 0.5 \
+  --init-from "$work/vae-pose.umf" --config "$work/flows.json"

@@ -405,6 +405,46 @@ TEST(Choreography, GroupScenesHaveThreeToTenPeopleApart) {
   EXPECT_THROW(generate_group_scene(5, 30.0f, "line up", 2), InvalidArgument);
 }
 
+// "Two people shake hands, then a third walks up and waves": the newcomer
+// walks toward the pair, stops beside it and does what the captions say.
+TEST(Choreography, NewcomersWalkUpToThePairAndAct) {
+  int waves = 0;
+  for (uint64_t seed = 0; seed < 12; ++seed) {
+    GroupScene scene = generate_group_scene(seed, 30.0f, "join a pair", 3);
+    SCOPED_TRACE(scene.captions.front());
+    ASSERT_EQ(scene.people.size(), 3u);
+    std::vector<JointMotion> j;
+    for (const auto& m : scene.people) j.push_back(forward_kinematics(m));
+    const int last = j[2].num_frames() - 1;
+    auto ground = [](glm::vec3 v) { return glm::vec3(v.x, 0.0f, v.z); };
+    const glm::vec3 meeting = ground(0.5f * (j[0].frames[last][kPelvis] + j[1].frames[last][kPelvis]));
+    const float start = glm::length(ground(j[2].frames[0][kPelvis]) - meeting),
+                end = glm::length(ground(j[2].frames[last][kPelvis]) - meeting);
+    EXPECT_GT(start - end, 1.0f);
+    EXPECT_GT(end, 0.8f);
+    EXPECT_LT(end, 1.7f);
+    // Facing the pair once there.
+    EXPECT_GT(glm::dot(facing_at(j[2], last), glm::normalize(meeting - ground(j[2].frames[last][kPelvis]))), 0.7f);
+    for (const auto& c : scene.captions) EXPECT_NE(c.find("walk"), std::string::npos) << c;
+    const bool waving = std::any_of(scene.captions.begin(), scene.captions.end(), [](const std::string& c) {
+      return c.find("third person walks up and waves") != std::string::npos;
+    });
+    if (waving) {
+      ++waves;
+      int raised = 0;
+      for (int t = 0; t <= last; ++t)
+        raised += j[2].frames[t][kLeftWrist].y > j[2].frames[t][kLeftShoulder].y ||
+                  j[2].frames[t][kRightWrist].y > j[2].frames[t][kRightShoulder].y;
+      EXPECT_GT(raised, 10);
+    }
+  }
+  EXPECT_GT(waves, 0);
+  EXPECT_EQ(generate_group_scene(2, 30.0f, "join a pair", 4).people.size(), 4u);
+  EXPECT_THROW(generate_group_scene(2, 30.0f, "join a pair", 5), InvalidArgument);
+  // A random activity for more people than a pair and two newcomers is never this one.
+  for (uint64_t seed = 0; seed < 30; ++seed) EXPECT_NE(generate_group_scene(seed, 30.0f, "", 6).activity, "join a pair");
+}
+
 std::string read_text(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::stringstream ss;

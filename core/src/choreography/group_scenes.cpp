@@ -1,5 +1,6 @@
-// Group scenes of 3 to 10 people (evaluation only): formations placed so
-// that neighbours stay a body width or more apart.
+// Group scenes of 3 to 10 people: formations placed so that neighbours stay
+// a body width or more apart, and a pair joined by newcomers who walk up to
+// it and then act ("two people shake hands, then a third walks up and waves").
 #include <algorithm>
 #include <cmath>
 
@@ -10,9 +11,101 @@ namespace umf {
 
 const std::vector<std::string>& group_activity_names() {
   static const std::vector<std::string> names = {"walk together", "stand in a circle", "surround one person", "line up",
-                                                 "dance in a group"};
+                                                 "dance in a group", "join a pair"};
   return names;
 }
+
+namespace {
+
+// Holds the last frame until the motion has `frames` frames.
+void hold_last_frame(RotationMotion& m, int frames) {
+  while (m.num_frames() < frames) {
+    m.root_positions.push_back(m.root_positions.back());
+    m.rotations.push_back(m.rotations.back());
+  }
+}
+
+// Angle a of a ground direction in the choreography's convention, where
+// heading a faces (sin a, 0, cos a).
+float ground_angle(const glm::vec3& d) { return std::atan2(d.x, d.z); }
+
+std::string without_full_stop(std::string s) {
+  while (!s.empty() && (s.back() == '.' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+// A pair interacts face to face; newcomers (one or two) wait, walk up to the
+// pair from its side, stop about a metre from it and do one thing there.
+GroupScene join_pair_scene(choreo::Rng& rng, float fps, int newcomers) {
+  using namespace choreo;
+  static const std::vector<std::string> interactions = {"shake hands", "hug", "high five", "wave at each other",
+                                                        "bow to each other", "pass an object", "argue",
+                                                        "approach and greet"};
+  static const std::vector<std::string> arrivals = {"wave", "wave", "wave", "clap", "point", "bow", "idle"};
+  PairScene pair = generate_pair_scene(rng.next(), fps, rng.pick(interactions));
+  GroupScene scene;
+  scene.activity = "join a pair";
+  scene.people = pair.people;
+  const int pair_frames = pair.people[0].num_frames();
+  glm::vec3 a_end = pair.people[0].root_positions.back(), b_end = pair.people[1].root_positions.back();
+  glm::vec3 meeting = 0.5f * (a_end + b_end), axis = b_end - a_end;
+  meeting.y = axis.y = 0.0f;
+  axis = glm::length(axis) > 1e-3f ? glm::normalize(axis) : glm::vec3(1.0f, 0.0f, 0.0f);
+  const glm::vec3 side(axis.z, 0.0f, -axis.x);  // across the pair's axis
+
+  std::vector<RotationMotion> arrived;
+  std::vector<std::string> phrases;
+  // The first newcomer comes from either side of the pair, a second one from the other.
+  const float first_side = rng.chance(0.5f) ? 1.0f : -1.0f;
+  for (int k = 0; k < newcomers; ++k) {
+    Body body = make_body(make_skeleton(random_proportions(rng)));
+    const glm::vec3 dir = (k == 0 ? first_side : -first_side) * side;
+    const float approach = ground_angle(dir) + rng.uniform(-0.5f, 0.5f);
+    const glm::vec3 out_dir(std::sin(approach), 0.0f, std::cos(approach));
+    Timeline t;
+    t.actions.push_back(make_idle(body, rng, rng.uniform(0.5f, 2.0f) + 0.6f * k));
+    t.actions.push_back(make_walk(body, rng, rng.uniform(0.9f, 1.25f), rng.uniform(1.6f, 2.6f)));
+    Action act = make_single_action(rng.pick(arrivals), body, rng);
+    phrases.push_back(act.phrases.empty() ? "" : rng.pick(act.phrases));
+    t.actions.push_back(make_idle(body, rng, 0.2f));
+    t.actions.push_back(act);
+    const float seconds = std::min(10.0f, std::max(t.duration() + 0.3f, pair_frames / fps));
+    const int frames = frame_count(seconds, fps);
+    float rest = seconds - t.duration();
+    if (rest > 0.05f) t.actions.push_back(make_idle(body, rng, rest));
+    RotationMotion m = integrate_motion(body, sample_timeline(t, fps, frames), fps, glm::vec3(0.0f), approach + kPi);
+    // Moved so that the walk ends where the newcomer stands beside the pair.
+    glm::vec3 stop = meeting + rng.uniform(1.0f, 1.35f) * out_dir, end = m.root_positions.back();
+    place_motion(m, 0.0f, glm::vec3(stop.x - end.x, 0.0f, stop.z - end.z));
+    arrived.push_back(std::move(m));
+  }
+  int frames = pair_frames;
+  for (const auto& m : arrived) frames = std::max(frames, m.num_frames());
+  for (auto& m : scene.people) hold_last_frame(m, frames);
+  for (auto& m : arrived) {
+    hold_last_frame(m, frames);
+    scene.people.push_back(std::move(m));
+  }
+
+  std::vector<std::string> captions;
+  for (const auto& c : pair.captions) {
+    const std::string pair_part = without_full_stop(c);
+    if (newcomers == 1) {
+      const std::string does = phrases[0].empty() ? "" : " and " + phrases[0];
+      captions.push_back(pair_part + ", then a third person walks up" + does + ".");
+      captions.push_back(pair_part + ". a third person walks over to them" + does + ".");
+    } else {
+      captions.push_back(pair_part + ", then two more people walk up to them.");
+      if (!phrases[0].empty()) captions.push_back(pair_part + ", then two others join them and one " + phrases[0] + ".");
+    }
+  }
+  if (newcomers == 1 && !phrases[0].empty())
+    captions.push_back("a person walks up to two people and " + phrases[0] + ".");
+  scene.captions = scene_captions(captions, rng, 4);
+  return scene;
+}
+
+}  // namespace
 
 GroupScene generate_group_scene(uint64_t seed, float fps, const std::string& activity, int people) {
   using namespace choreo;
@@ -21,8 +114,19 @@ GroupScene generate_group_scene(uint64_t seed, float fps, const std::string& act
     throw InvalidArgument("unknown group activity '" + activity + "'");
   if (people != 0 && (people < 3 || people > 10)) throw InvalidArgument("a group scene has 3 to 10 people");
   if (!(fps > 0.0f)) throw InvalidArgument("fps must be positive");
+  if (activity == "join a pair" && people > 4) throw InvalidArgument("'join a pair' has 3 or 4 people");
   Rng rng(seed);
-  const std::string kind = activity.empty() ? rng.pick(names) : activity;
+  // A pair joined by newcomers comes twice as often as each formation: it is
+  // the one group scene whose people do different things.
+  static const std::vector<std::string> drawn = [&] {
+    auto kinds = names;
+    kinds.push_back("join a pair");
+    return kinds;
+  }();
+  std::string kind = activity.empty() ? rng.pick(drawn) : activity;
+  // A pair with more than two newcomers is not a scene this engine writes.
+  if (activity.empty() && people > 4 && kind == "join a pair") kind = names.front();
+  if (kind == "join a pair") return join_pair_scene(rng, fps, (people ? people : rng.integer(3, 4)) - 2);
   const int n = people ? people : rng.integer(3, 10);
   const float duration = rng.uniform(4.0f, 8.0f);
 

@@ -505,6 +505,13 @@ void keep_training_buffers_on_the_heap() {
 
 }  // namespace
 
+int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t most_context, std::mt19937_64& rng) {
+  if (sizes.empty() || most_context < 2) throw InvalidArgument("group batches need a scene of 3 people or more");
+  const int64_t n = sizes[std::uniform_int_distribution<size_t>(0, sizes.size() - 1)(rng)];
+  if (n < 3) throw InvalidArgument("a group scene for S-Flow has 3 people or more");
+  return std::uniform_int_distribution<int64_t>(2, std::min(n - 1, most_context))(rng);
+}
+
 TrainSummary train_model(const TrainOptions& o) {
   const auto run_start = Clock::now();
   if (o.data.empty()) throw InvalidArgument("no training data given");
@@ -639,6 +646,9 @@ TrainSummary train_model(const TrainOptions& o) {
     size_t largest_group = 0;
     for (const auto& g : group_latents) largest_group = std::max(largest_group, static_cast<size_t>(g.size(0)));
     const int64_t most_context = std::min<int64_t>(static_cast<int64_t>(largest_group) - 1, config.max_agents);
+    std::vector<int64_t> group_sizes;  // people per scene, of the scenes of 3 or more
+    for (const auto& g : group_latents)
+      if (g.size(0) >= 3) group_sizes.push_back(g.size(0));
 
     double last_loss = 0.0;
     for (int step = start_step; step < total; ++step) {
@@ -691,7 +701,7 @@ TrainSummary train_model(const TrainOptions& o) {
         // From the third person on, generation gives S-Flow several earlier
         // people as context: a group batch trains that, one context size
         // per batch, the people of each scene in a random order.
-        const int64_t A = std::uniform_int_distribution<int64_t>(2, most_context)(rng);
+        const int64_t A = draw_group_context_size(group_sizes, most_context, rng);
         std::vector<int> eligible;
         for (size_t g = 0; g < group_latents.size(); ++g)
           if (group_latents[g].size(0) > A) eligible.push_back(static_cast<int>(g));

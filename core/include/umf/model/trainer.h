@@ -11,6 +11,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -88,5 +89,12 @@ struct TrainSummary {
 // Throws InvalidArgument for bad options (no data, unknown stage, a work
 // folder holding a checkpoint without resume) and DataError for bad data.
 TrainSummary train_model(const TrainOptions& options);
+
+// The context size of one S-Flow group batch. Generation gives a scene of n
+// people contexts of 2 .. n-1 people, one each, so the size is drawn from a
+// scene picked at random among `sizes` (people per scene, each 3 or more),
+// uniform in 2 .. min(n - 1, most_context): small contexts, which every group
+// needs, come most often.
+int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t most_context, std::mt19937_64& rng);
 
 }  // namespace umf

@@ -63,7 +63,10 @@ SFlowLoss SFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, 
   const auto tokens = context_tokens(dataset, prev.size(1));
   auto t = torch::rand({B}, gen, target.options());
   auto tb = t.view({B, 1, 1});
-  auto w_react = tb * target + (1.0 - tb) * C;  // eq. 13
+  auto start = C;
+  if (config.sflow_group_start_noise > 0.0 && prev.size(1) >= 2)
+    start = C + config.sflow_group_start_noise * torch::randn(C.sizes(), gen, C.options());
+  auto w_react = tb * target + (1.0 - tb) * start;  // eq. 13
   SFlowLoss l;
   if (config.sflow_context_recon) {
     auto eps = torch::randn(target.sizes(), gen, target.options());
@@ -71,10 +74,10 @@ SFlowLoss SFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, 
     // Both paths in one batched forward.
     auto v = denoiser->forward(torch::cat({w_react, w_cont}), torch::cat({t, t}), torch::cat({tokens, tokens}),
                                cat_conditions(cond, cond), level);
-    l.transformation = torch::mse_loss(v.slice(0, 0, B), target - C);    // eq. 14
+    l.transformation = torch::mse_loss(v.slice(0, 0, B), target - start);    // eq. 14
     l.reconstruction = torch::mse_loss(v.slice(0, B, 2 * B), C - eps);   // eq. 16
   } else {
-    l.transformation = torch::mse_loss(denoiser->forward(w_react, t, tokens, cond, level), target - C);
+    l.transformation = torch::mse_loss(denoiser->forward(w_react, t, tokens, cond, level), target - start);
     l.reconstruction = torch::zeros({}, target.options());
   }
   l.total = l.transformation + config.lambda_recon * l.reconstruction;
@@ -91,7 +94,10 @@ torch::Tensor SFlowImpl::sample(const torch::Tensor& prev, const TextCondition& 
     if (o.after_evaluation) o.after_evaluation();
     return denoiser_velocity(denoiser, x, t, tokens, cond_pair, o.guidance, level);
   };
-  return integrate(o.method, field, C, 0.0, 1.0, o.steps[0]);
+  auto start = C;
+  if (config.sflow_group_start_noise > 0.0 && prev.size(1) >= 2)
+    start = C + config.sflow_group_start_noise * torch::randn(C.sizes(), o.generator, torch::kFloat).to(C.dtype());
+  return integrate(o.method, field, start, 0.0, 1.0, o.steps[0]);
 }
 
 }  // namespace umf

@@ -78,6 +78,10 @@ struct UmfConfig {
   // group scenes does not pull a pair's second person along (false in files
   // written before this field existed).
   bool sflow_group_token = false;
+  // Standard deviation of noise added to S-Flow's start C for contexts of two
+  // or more people (training and sampling alike), so that the draw picks
+  // which side of the group the next person takes (0: start at C itself).
+  double sflow_group_start_noise = 0.0;
 
   // ---- sampling defaults
   std::vector<int> pflow_steps = {45, 5};  // per stage, lowest resolution first

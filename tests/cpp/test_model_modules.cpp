@@ -418,6 +418,36 @@ TEST_F(FlowTest, GroupTokenReachesGroupContextsOnly) {
   EXPECT_GT(sflow->denoiser->dataset_embed->weight.grad()[c.num_datasets].abs().sum().item<double>(), 0.0);
 }
 
+// The start noise draws where a group's next person begins; a pair's second
+// person still starts at C itself, whatever the generator.
+TEST_F(FlowTest, GroupStartNoiseMovesGroupStartsOnly) {
+  auto c = tiny_config();
+  c.sflow_group_start_noise = 0.5;
+  SFlow sflow(c);
+  TextEncoder text(c);
+  torch::NoGradGuard no_grad;
+  sflow->denoiser->out->weight.normal_(0.0, 0.5);
+  auto vocab = Vocabulary::build({"people stand together"});
+  auto cond = text->forward(ids_of(vocab, {"people stand together", "people stand together"}, c.text_max_len));
+  auto ds = torch::ones({2}, torch::kLong);
+  auto pair = torch::randn({2, 1, 4, 4}), group = torch::randn({2, 3, 4, 4});
+  auto sample = [&](const torch::Tensor& prev, uint64_t seed) {
+    FlowSampleOptions o;
+    o.steps = {4};
+    o.guidance = 1.0;
+    o.generator = at::detail::createCPUGenerator(seed);
+    return sflow->sample(prev, cond, ds, o);
+  };
+  EXPECT_TRUE(torch::equal(sample(pair, 1), sample(pair, 2)));
+  EXPECT_TRUE(torch::equal(sample(group, 1), sample(group, 1)));
+  EXPECT_GT(max_abs_diff(sample(group, 1), sample(group, 2)), 1e-3);
+  // With no noise the group's start is C again: the draw no longer matters.
+  sflow->config.sflow_group_start_noise = 0.0;
+  EXPECT_TRUE(torch::equal(sample(group, 1), sample(group, 2)));
+  c.sflow_group_start_noise = -0.1;
+  EXPECT_THROW(c.validate(), InvalidArgument);
+}
+
 TEST_F(FlowTest, TinySFlowLearnsAFixedOffsetReaction) {
   auto c = tiny_config();
   c.text_dropout = 0.0;

@@ -198,15 +198,16 @@ std::vector<int> context_agents_of(const fs::path& log) {
 }
 
 // A group batch's context size is that of a scene drawn at random: the scene
-// of 3 always gives 2, the scene of 10 any of 2 .. 9 alike.
+// of 3 gives 1 or 2 (its second and third person), the scene of 10 any of
+// 1 .. 9 alike.
 TEST(GroupContextSize, FollowsTheContextsGenerationGivesEachScene) {
   std::mt19937_64 rng(5);
   const int draws = 40000;
   std::map<int64_t, int> counts;
   for (int i = 0; i < draws; ++i) ++counts[draw_group_context_size({3, 10}, 9, rng)];
-  ASSERT_EQ(counts.size(), 8u);
-  EXPECT_NEAR(counts[2] / static_cast<double>(draws), 0.5 + 0.5 / 8, 0.01);
-  for (int64_t a = 3; a <= 9; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 0.5 / 8, 0.01) << a;
+  ASSERT_EQ(counts.size(), 9u);
+  for (int64_t a = 1; a <= 2; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 0.25 + 0.5 / 9, 0.01) << a;
+  for (int64_t a = 3; a <= 9; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 0.5 / 9, 0.01) << a;
   // Never more earlier people than the model holds.
   for (int i = 0; i < 200; ++i) EXPECT_LE(draw_group_context_size({10}, 4, rng), 4);
   EXPECT_THROW(draw_group_context_size({}, 9, rng), InvalidArgument);

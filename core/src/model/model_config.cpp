@@ -68,6 +68,8 @@ void UmfConfig::validate() const {
   require(num_datasets >= 1 && max_agents >= 2, "num_datasets >= 1 and max_agents >= 2");
   require(!(sflow_group_token && sflow_share_pflow),
           "sflow_group_token needs S-Flow's own transformer (sflow_share_pflow is set)");
+  require(sflow_group_start_noise >= 0.0 && std::isfinite(sflow_group_start_noise),
+          "sflow_group_start_noise must be 0 or more");
   require(pyramid_stages >= 1, "pyramid_stages must be at least 1");
   require(vae_frame_patch >= 1 && vae_frame_patch <= 16, "vae_frame_patch must lie in [1, 16]");
   require(grid_side() % (1 << (pyramid_stages - 1)) == 0,

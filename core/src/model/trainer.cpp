@@ -506,10 +506,10 @@ void keep_training_buffers_on_the_heap() {
 }  // namespace
 
 int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t most_context, std::mt19937_64& rng) {
-  if (sizes.empty() || most_context < 2) throw InvalidArgument("group batches need a scene of 3 people or more");
+  if (sizes.empty() || most_context < 1) throw InvalidArgument("group batches need a scene of 3 people or more");
   const int64_t n = sizes[std::uniform_int_distribution<size_t>(0, sizes.size() - 1)(rng)];
   if (n < 3) throw InvalidArgument("a group scene for S-Flow has 3 people or more");
-  return std::uniform_int_distribution<int64_t>(2, std::min(n - 1, most_context))(rng);
+  return std::uniform_int_distribution<int64_t>(1, std::min(n - 1, most_context))(rng);
 }
 
 TrainSummary train_model(const TrainOptions& o) {
@@ -696,11 +696,12 @@ TrainSummary train_model(const TrainOptions& o) {
         auto l = model->pflow->training_loss(model->text, ids, z1, torch::tensor(tokens), -1, gen);
         loss = l.loss;
         values = {l.loss.item<double>(), static_cast<double>(l.stage)};
-      } else if (!group_latents.empty() && most_context >= 2 &&
+      } else if (!group_latents.empty() && most_context >= 1 &&
                  std::bernoulli_distribution(o.sflow_group_share)(rng)) {
-        // From the third person on, generation gives S-Flow several earlier
-        // people as context: a group batch trains that, one context size
-        // per batch, the people of each scene in a random order.
+        // Generation gives S-Flow the people of a group one by one, in the
+        // order its prompt introduces them ("two people shake hands, then a
+        // third walks up"): a group batch trains that, one context size per
+        // batch, each scene's first A people as context and the next as target.
         const int64_t A = draw_group_context_size(group_sizes, most_context, rng);
         std::vector<int> eligible;
         for (size_t g = 0; g < group_latents.size(); ++g)
@@ -711,12 +712,8 @@ TrainSummary train_model(const TrainOptions& o) {
         for (int b = 0; b < o.flow_batch; ++b) {
           scenes[b] = eligible[pick(rng)];
           const torch::Tensor& people = group_latents[scenes[b]];
-          std::vector<int64_t> order(static_cast<size_t>(people.size(0)));
-          for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int64_t>(k);
-          for (size_t k = order.size() - 1; k > 0; --k)  // Fisher-Yates, so the order is the same with any library
-            std::swap(order[k], order[std::uniform_int_distribution<size_t>(0, k)(rng)]);
-          prev_rows.push_back(people.index_select(0, torch::tensor(std::vector<int64_t>(order.begin(), order.begin() + A))));
-          target_rows.push_back(people[order[A]]);
+          prev_rows.push_back(people.narrow(0, 0, A));
+          target_rows.push_back(people[A]);
         }
         auto ids = caption_ids(corpus.group_captions, state.metadata.vocabulary, scenes, config.text_max_len, rng);
         auto dataset = torch::ones({o.flow_batch}, torch::kLong);

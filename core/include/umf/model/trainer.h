@@ -91,10 +91,11 @@ struct TrainSummary {
 TrainSummary train_model(const TrainOptions& options);
 
 // The context size of one S-Flow group batch. Generation gives a scene of n
-// people contexts of 2 .. n-1 people, one each, so the size is drawn from a
-// scene picked at random among `sizes` (people per scene, each 3 or more),
-// uniform in 2 .. min(n - 1, most_context): small contexts, which every group
-// needs, come most often.
+// people contexts of 1 .. n-1 people, one each (the second person's context
+// is the first alone), so the size is drawn from a scene picked at random
+// among `sizes` (people per scene, each 3 or more), uniform in
+// 1 .. min(n - 1, most_context): small contexts, which every group needs,
+// come most often.
 int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t most_context, std::mt19937_64& rng);
 
 }  // namespace umf

@@ -12,8 +12,10 @@
 #      the arms reach where they should, so a handshake's hands meet; started
 #      from stage 2, which has learned the gestures, the term keeps them;
 #   4. the text encoder, P-Flow and S-Flow on that VAE; half of S-Flow's
-#      3,200 batches come from the group scenes (2-9 earlier people as
-#      context), which S-Flow tells from pairs by its group token.
+#      3,200 batches come from the group scenes (the first 1-9 people of a
+#      scene as context, the next as target), which S-Flow tells from pairs
+#      by its group token; from two earlier people on it starts the next
+#      person at C plus unit noise (sflow_group_start_noise 1).
 # Re-running continues an interrupted run exactly (checkpoint + --resume).
 #
 #   bash samples/train_default.sh [WORK_DIR]
@@ -53,7 +55,7 @@ train "$work/train-vae-further" "$work/vae.umf" --stages vae --seed 2 --vae-step
 echo '{"lambda_pose": 1}' > "$work/pose-term.json"
 train "$work/train-vae-pose" "$work/vae-pose.umf" --stages vae --seed 3 --vae-steps 2400 --vae-batch 32 --vae-lr 2e-4 \
   --init-from "$work/vae.umf" --warm-start --config "$work/pose-term.json"
-echo '{"lambda_pose": 1, "sflow_group_token": true}' > "$work/flows.json"
+echo '{"lambda_pose": 1, "sflow_group_token": true, "sflow_group_start_noise": 1}' > "$work/flows.json"
 train "$work/train-flows" "$work/umf-default.umf" --stages pflow,sflow --seed 1 \
   --pflow-steps 3200 --sflow-steps 3200 --flow-batch 64 --flow-lr 2e-4 --sflow-group-share 0.5 \
   --init-from "$work/vae-pose.umf" --config "$work/flows.json"

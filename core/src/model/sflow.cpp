@@ -53,6 +53,15 @@ torch::Tensor SFlowImpl::context_tokens(const torch::Tensor& dataset, int64_t co
   return torch::full_like(dataset, config.num_datasets);
 }
 
+torch::Tensor SFlowImpl::reaction_start(const torch::Tensor& C, int64_t context_agents,
+                                        c10::optional<at::Generator> gen) const {
+  // For two or more earlier people C is the middle of the group; a start
+  // without noise can only learn the average of the sides the next person
+  // may take, which is close to not moving out of that middle at all.
+  if (config.sflow_group_start_noise <= 0.0 || context_agents < 2) return C;
+  return C + config.sflow_group_start_noise * torch::randn(C.sizes(), gen, torch::kFloat).to(C.dtype());
+}
+
 SFlowLoss SFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, const torch::Tensor& prev,
                                    const torch::Tensor& target, const torch::Tensor& dataset,
                                    c10::optional<at::Generator> gen) {
@@ -63,7 +72,8 @@ SFlowLoss SFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, 
   const auto tokens = context_tokens(dataset, prev.size(1));
   auto t = torch::rand({B}, gen, target.options());
   auto tb = t.view({B, 1, 1});
-  auto w_react = tb * target + (1.0 - tb) * C;  // eq. 13
+  const auto start = reaction_start(C, prev.size(1), gen);
+  auto w_react = tb * target + (1.0 - tb) * start;  // eq. 13
   SFlowLoss l;
   if (config.sflow_context_recon) {
     auto eps = torch::randn(target.sizes(), gen, target.options());
@@ -71,10 +81,10 @@ SFlowLoss SFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, 
     // Both paths in one batched forward.
     auto v = denoiser->forward(torch::cat({w_react, w_cont}), torch::cat({t, t}), torch::cat({tokens, tokens}),
                                cat_conditions(cond, cond), level);
-    l.transformation = torch::mse_loss(v.slice(0, 0, B), target - C);    // eq. 14
+    l.transformation = torch::mse_loss(v.slice(0, 0, B), target - start);    // eq. 14
     l.reconstruction = torch::mse_loss(v.slice(0, B, 2 * B), C - eps);   // eq. 16
   } else {
-    l.transformation = torch::mse_loss(denoiser->forward(w_react, t, tokens, cond, level), target - C);
+    l.transformation = torch::mse_loss(denoiser->forward(w_react, t, tokens, cond, level), target - start);
     l.reconstruction = torch::zeros({}, target.options());
   }
   l.total = l.transformation + config.lambda_recon * l.reconstruction;
@@ -91,7 +101,7 @@ torch::Tensor SFlowImpl::sample(const torch::Tensor& prev, const TextCondition& 
     if (o.after_evaluation) o.after_evaluation();
     return denoiser_velocity(denoiser, x, t, tokens, cond_pair, o.guidance, level);
   };
-  return integrate(o.method, field, C, 0.0, 1.0, o.steps[0]);
+  return integrate(o.method, field, reaction_start(C, prev.size(1), o.generator), 0.0, 1.0, o.steps[0]);
 }
 
 }  // namespace umf

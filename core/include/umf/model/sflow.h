@@ -52,6 +52,11 @@ struct SFlowImpl : torch::nn::Module {
   // when config.sflow_group_token is set.
   torch::Tensor context_tokens(const torch::Tensor& dataset, int64_t context_agents) const;
 
+  // Where the reaction path starts: C itself, or from two earlier people on
+  // C plus noise of standard deviation config.sflow_group_start_noise.
+  torch::Tensor reaction_start(const torch::Tensor& C, int64_t context_agents,
+                               c10::optional<at::Generator> gen) const;
+
   // ids: [B, L]; prev: [B, A, p, r] earlier agents; target: [B, p, r] the reaction W.
   SFlowLoss training_loss(TextEncoder& text, const torch::Tensor& ids, const torch::Tensor& prev,
                           const torch::Tensor& target, const torch::Tensor& dataset,

@@ -216,8 +216,8 @@ TEST(GroupContextSize, FollowsTheContextsGenerationGivesEachScene) {
 
 // Group scenes reach S-Flow alone. Trained with them or without, the VAE,
 // the text encoder and P-Flow come out bit for bit the same; with them some
-// S-Flow batches give 2 or more earlier people of one scene as the context,
-// as generation does from the third person on.
+// S-Flow batches give the first people of one scene as the context, as
+// generation does from the second person on.
 TEST_F(TrainerTest, GroupScenesTrainSFlowOnSeveralEarlierPeopleAndNothingElse) {
   TrainOptions o = options("pairs-only");
   o.sflow_group_share = 0.0;
@@ -264,7 +264,9 @@ TEST_F(TrainerTest, GroupScenesTrainSFlowOnSeveralEarlierPeopleAndNothingElse) {
   second.resume = true;
   ASSERT_TRUE(train_model(second).finished);
   auto straight_groups = context_agents_of(root / "groups-all" / "work" / "loss_sflow.csv");
-  EXPECT_TRUE(std::all_of(straight_groups.begin(), straight_groups.end(), [](int a) { return a >= 2; }));
+  // Group batches take contexts of 1 (a group's second person) up to a scene's size - 1.
+  EXPECT_TRUE(std::any_of(straight_groups.begin(), straight_groups.end(), [](int a) { return a >= 2; }));
+  EXPECT_TRUE(std::all_of(straight_groups.begin(), straight_groups.end(), [](int a) { return a >= 1 && a <= 9; }));
   EXPECT_EQ(straight_groups, context_agents_of(root / "groups-resumed" / "work" / "loss_sflow.csv"));
   auto x = load_model(model_path("groups-all")).model->named_parameters();
   auto y = load_model(model_path("groups-resumed")).model->named_parameters();

@@ -422,6 +422,10 @@ TEST(Choreography, NewcomersWalkUpToThePairAndAct) {
                 end = glm::length(ground(j[2].frames[last][kPelvis]) - meeting);
     EXPECT_GT(start - end, 1.0f);
     EXPECT_GT(end, 0.8f);
+    // From the first person's left, as seen looking at the second: the same side in every scene.
+    const glm::vec3 axis = ground(j[1].frames[last][kPelvis] - j[0].frames[last][kPelvis]);
+    const glm::vec3 left = glm::normalize(glm::vec3(axis.z, 0.0f, -axis.x));
+    EXPECT_GT(glm::dot(ground(j[2].frames[0][kPelvis]) - meeting, left), 0.8f * start);
     EXPECT_LT(end, 1.7f);
     // Facing the pair once there.
     EXPECT_GT(glm::dot(facing_at(j[2], last), glm::normalize(meeting - ground(j[2].frames[last][kPelvis]))), 0.7f);

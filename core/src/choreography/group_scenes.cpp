@@ -51,20 +51,23 @@ GroupScene join_pair_scene(choreo::Rng& rng, float fps, int newcomers) {
   glm::vec3 meeting = 0.5f * (a_end + b_end), axis = b_end - a_end;
   meeting.y = axis.y = 0.0f;
   axis = glm::length(axis) > 1e-3f ? glm::normalize(axis) : glm::vec3(1.0f, 0.0f, 0.0f);
-  const glm::vec3 side(axis.z, 0.0f, -axis.x);  // across the pair's axis
+  const glm::vec3 side(axis.z, 0.0f, -axis.x);  // across the pair's axis, to the first person's left
 
   std::vector<RotationMotion> arrived;
   std::vector<std::string> phrases;
-  // The first newcomer comes from either side of the pair, a second one from the other.
-  const float first_side = rng.chance(0.5f) ? 1.0f : -1.0f;
+  // The first newcomer always comes from the first person's left, a second
+  // one from the other side. Which side is then a function of the pair, as
+  // S-Flow sees it: with a coin-flip side the flow, which starts from the
+  // pair's own latent, learns the average of the two and starts the newcomer
+  // between them.
   for (int k = 0; k < newcomers; ++k) {
     Body body = make_body(make_skeleton(random_proportions(rng)));
-    const glm::vec3 dir = (k == 0 ? first_side : -first_side) * side;
+    const glm::vec3 dir = (k == 0 ? 1.0f : -1.0f) * side;
     const float approach = ground_angle(dir) + rng.uniform(-0.5f, 0.5f);
     const glm::vec3 out_dir(std::sin(approach), 0.0f, std::cos(approach));
     Timeline t;
     t.actions.push_back(make_idle(body, rng, rng.uniform(0.5f, 2.0f) + 0.6f * k));
-    t.actions.push_back(make_walk(body, rng, rng.uniform(0.9f, 1.25f), rng.uniform(1.6f, 2.6f)));
+    t.actions.push_back(make_walk(body, rng, rng.uniform(0.9f, 1.25f), rng.uniform(1.8f, 2.6f)));
     Action act = make_single_action(rng.pick(arrivals), body, rng);
     phrases.push_back(act.phrases.empty() ? "" : rng.pick(act.phrases));
     t.actions.push_back(make_idle(body, rng, 0.2f));

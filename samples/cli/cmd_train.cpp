@@ -117,6 +117,10 @@ void add_train_command(CLI::App& app) {
                   "Share of S-Flow batches taken from the corpus's group scenes (train split, 3+ people), which give "
                   "S-Flow several earlier people as context; 0 trains on pairs only")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--vae-group-share", t.vae_group_share,
+                  "Share of VAE training windows taken from the people of the corpus's group scenes (train split), "
+                  "so that the VAE can place people as far out as groups do; 0 trains on singles and pairs only")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   add_precision_option(cmd, t.precision,
                        "fp32, or bf16: matrix products in bfloat16 under autocast, weights and losses in fp32 (about "
                        "2x faster with avx512_bf16); --resume keeps the run's own");

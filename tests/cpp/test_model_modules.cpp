@@ -392,23 +392,25 @@ TEST_F(FlowTest, GroupTokenReachesGroupContextsOnly) {
   auto ds = torch::ones({2}, torch::kLong);
   EXPECT_TRUE(torch::equal(sflow->context_tokens(ds, 1), ds));
   EXPECT_TRUE(torch::equal(sflow->context_tokens(ds, 3), torch::full({2}, c.num_datasets, torch::kLong)));
-  // A trained-looking output layer, so that the velocity depends on the tokens.
-  torch::NoGradGuard no_grad;
-  sflow->denoiser->out->weight.normal_(0.0, 0.5);
   auto vocab = Vocabulary::build({"people stand together"});
-  auto cond = text->forward(ids_of(vocab, {"people stand together", "people stand together"}, c.text_max_len));
-  FlowSampleOptions o;
-  o.steps = {4};
-  o.guidance = 1.0;
-  auto pair = torch::randn({2, 1, 4, 4}), group = torch::randn({2, 3, 4, 4});
-  auto pair_before = sflow->sample(pair, cond, ds, o), group_before = sflow->sample(group, cond, ds, o);
-  // Only the group token moves (not by a constant: the layer norms would remove that).
-  sflow->denoiser->dataset_embed->weight[c.num_datasets].add_(torch::randn({c.flow_width}));
-  EXPECT_TRUE(torch::equal(sflow->sample(pair, cond, ds, o), pair_before));
-  EXPECT_GT(max_abs_diff(sflow->sample(group, cond, ds, o), group_before), 1e-3);
+  {  // Sampling, without gradients.
+    // A trained-looking output layer, so that the velocity depends on the tokens.
+    torch::NoGradGuard no_grad;
+    sflow->denoiser->out->weight.normal_(0.0, 0.5);
+    auto cond = text->forward(ids_of(vocab, {"people stand together", "people stand together"}, c.text_max_len));
+    FlowSampleOptions o;
+    o.steps = {4};
+    o.guidance = 1.0;
+    auto pair = torch::randn({2, 1, 4, 4}), group = torch::randn({2, 3, 4, 4});
+    auto pair_before = sflow->sample(pair, cond, ds, o), group_before = sflow->sample(group, cond, ds, o);
+    // Only the group token moves (not by a constant: the layer norms would remove that).
+    sflow->denoiser->dataset_embed->weight[c.num_datasets].add_(torch::randn({c.flow_width}));
+    EXPECT_TRUE(torch::equal(sflow->sample(pair, cond, ds, o), pair_before));
+    EXPECT_GT(max_abs_diff(sflow->sample(group, cond, ds, o), group_before), 1e-3);
+  }
   // Training reaches the group token from a group context, and not from a pair.
   sflow->train();
-  torch::GradMode::set_enabled(true);
+  auto pair = torch::randn({2, 1, 4, 4}), group = torch::randn({2, 3, 4, 4});
   auto ids = ids_of(vocab, {"people stand together", "people stand together"}, c.text_max_len);
   for (auto& p : sflow->parameters()) p.mutable_grad() = torch::Tensor();
   sflow->training_loss(text, ids, pair, torch::randn({2, 4, 4}), ds).total.backward();

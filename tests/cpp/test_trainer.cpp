@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <numeric>
 #include <random>
 #include <sstream>
 
@@ -182,12 +183,14 @@ TEST_F(TrainerTest, ResumeContinuesExactly) {
 }
 
 // The context_agents column of an S-Flow loss log: earlier people per batch.
-std::vector<int> context_agents_of(const fs::path& log) {
+// One whole-number column of a loss log, by name.
+std::vector<int> int_column_of(const fs::path& log, const std::string& name) {
   auto lines = lines_of(log);
   std::vector<int> out;
   if (lines.empty()) return out;
   const std::string header = lines[0];
-  const auto column = std::count(header.begin(), header.begin() + static_cast<long>(header.find("context_agents")), ',');
+  if (header.find(name) == std::string::npos) return out;
+  const auto column = std::count(header.begin(), header.begin() + static_cast<long>(header.find(name)), ',');
   for (size_t i = 1; i < lines.size(); ++i) {
     std::stringstream row(lines[i]);
     std::string cell;
@@ -234,8 +237,8 @@ TEST_F(TrainerTest, GroupScenesTrainSFlowOnSeveralEarlierPeopleAndNothingElse) {
   }
   EXPECT_TRUE(sflow_differs);
 
-  auto grouped = context_agents_of(root / "straight" / "work" / "loss_sflow.csv");
-  auto pairs = context_agents_of(root / "pairs-only" / "work" / "loss_sflow.csv");
+  auto grouped = int_column_of(root / "straight" / "work" / "loss_sflow.csv", "context_agents");
+  auto pairs = int_column_of(root / "pairs-only" / "work" / "loss_sflow.csv", "context_agents");
   ASSERT_EQ(grouped.size(), 6u);
   ASSERT_EQ(pairs.size(), 6u);
   EXPECT_TRUE(std::all_of(pairs.begin(), pairs.end(), [](int a) { return a == 1; }));
@@ -263,14 +266,53 @@ TEST_F(TrainerTest, GroupScenesTrainSFlowOnSeveralEarlierPeopleAndNothingElse) {
   second.progress = {};
   second.resume = true;
   ASSERT_TRUE(train_model(second).finished);
-  auto straight_groups = context_agents_of(root / "groups-all" / "work" / "loss_sflow.csv");
+  auto straight_groups = int_column_of(root / "groups-all" / "work" / "loss_sflow.csv", "context_agents");
   // Group batches take contexts of 1 (a group's second person) up to a scene's size - 1.
   EXPECT_TRUE(std::any_of(straight_groups.begin(), straight_groups.end(), [](int a) { return a >= 2; }));
   EXPECT_TRUE(std::all_of(straight_groups.begin(), straight_groups.end(), [](int a) { return a >= 1 && a <= 9; }));
-  EXPECT_EQ(straight_groups, context_agents_of(root / "groups-resumed" / "work" / "loss_sflow.csv"));
+  EXPECT_EQ(straight_groups, int_column_of(root / "groups-resumed" / "work" / "loss_sflow.csv", "context_agents"));
   auto x = load_model(model_path("groups-all")).model->named_parameters();
   auto y = load_model(model_path("groups-resumed")).model->named_parameters();
   for (const auto& p : x) EXPECT_TRUE(torch::equal(p.value(), *y.find(p.key()))) << p.key();
+}
+
+// With a VAE group share, windows come from the people of the group scenes
+// too (pairs alone never place anyone as far out as a group does); the loss
+// log counts them per batch, and without a share there are none.
+TEST_F(TrainerTest, VaeGroupShareTakesWindowsFromGroupPeople) {
+  TrainOptions o = options("vae-groups");
+  o.stages = {"vae"};
+  o.vae_group_share = 1.0;
+  ASSERT_TRUE(train_model(o).finished);
+  auto from_groups = int_column_of(root / "vae-groups" / "work" / "loss_vae.csv", "group_windows");
+  auto from_straight = int_column_of(root / "straight" / "work" / "loss_vae.csv", "group_windows");
+  ASSERT_EQ(from_groups.size(), 6u);
+  ASSERT_EQ(from_straight.size(), 6u);
+  EXPECT_TRUE(std::all_of(from_groups.begin(), from_groups.end(), [&](int n) { return n == o.vae_batch; }));
+  EXPECT_TRUE(std::all_of(from_straight.begin(), from_straight.end(), [](int n) { return n == 0; }));
+  auto grouped = load_model(model_path("vae-groups")), straight = load_model(model_path("straight"));
+  EXPECT_EQ(grouped.metadata.training.at("vae").at("group_share").get<double>(), 1.0);
+  auto a = grouped.model->vae->named_parameters(), b = straight.model->vae->named_parameters();
+  EXPECT_TRUE(std::any_of(a.begin(), a.end(), [&](const auto& p) { return !torch::equal(p.value(), *b.find(p.key())); }));
+
+  // Half the windows: some batches mix both.
+  o = options("vae-groups-half");
+  o.stages = {"vae"};
+  o.vae_group_share = 0.5;
+  o.vae_steps = 12;
+  ASSERT_TRUE(train_model(o).finished);
+  auto half = int_column_of(root / "vae-groups-half" / "work" / "loss_vae.csv", "group_windows");
+  const int total = std::accumulate(half.begin(), half.end(), 0);
+  EXPECT_GT(total, 0);
+  EXPECT_LT(total, 12 * o.vae_batch);
+
+  // A share without group scenes is an error, before any training.
+  TrainOptions none = options("vae-groups-none");
+  none.data = {(root / "corpus" / "interhuman").string()};
+  none.stages = {"vae"};
+  none.vae_group_share = 0.5;
+  EXPECT_THROW(train_model(none), InvalidArgument);
+  EXPECT_FALSE(fs::exists(none.out));
 }
 
 // The total loss of every step in a loss log.
@@ -348,6 +390,9 @@ TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {
   EXPECT_THROW(train_model(bad), InvalidArgument);
   bad = options("bad");
   bad.sflow_group_share = 1.5;
+  EXPECT_THROW(train_model(bad), InvalidArgument);
+  bad = options("bad");
+  bad.vae_group_share = -0.1;
   EXPECT_THROW(train_model(bad), InvalidArgument);
   bad = options("bad");
   bad.precision = "fp16";

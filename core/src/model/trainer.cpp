@@ -48,8 +48,8 @@ struct Corpus {
   std::vector<std::vector<std::string>> captions;   // per clip
   std::vector<std::vector<int>> clip_sequences;     // per clip: its sequences in person order
   NormalizationStats stats;
-  // Group scenes of 3+ people, for S-Flow only (kept apart so that the VAE,
-  // P-Flow, the vocabulary and the statistics see exactly the other data).
+  // Group scenes of 3+ people, for S-Flow and, when asked, VAE windows (kept
+  // apart so that P-Flow, the vocabulary and the statistics see exactly the other data).
   std::vector<std::vector<torch::Tensor>> group_people;  // per scene: [T, 262] normalised, per person
   std::vector<std::vector<std::string>> group_captions;   // per scene
 };
@@ -103,6 +103,12 @@ torch::Tensor training_features(FloatArray f, const UmfConfig& config, const Nor
   stats.normalize(f);
   return to_tensor(f);
 }
+
+bool stage_listed(const TrainOptions& o, const std::string& stage) {
+  return std::find(o.stages.begin(), o.stages.end(), stage) != o.stages.end();
+}
+bool sflow_reads_groups(const TrainOptions& o) { return o.sflow_group_share > 0.0 && stage_listed(o, "sflow"); }
+bool vae_reads_groups(const TrainOptions& o) { return o.vae_group_share > 0.0 && stage_listed(o, "vae"); }
 
 // The train split of every corpus folder's groups/ (empty when there is none).
 void load_group_scenes(const TrainOptions& o, Corpus& corpus) {
@@ -168,8 +174,7 @@ Corpus load_corpus(const TrainOptions& o, const NormalizationStats* known_stats)
     clips[c].people.clear();  // the tensors hold the data now
     clips[c].people.shrink_to_fit();
   }
-  if (o.sflow_group_share > 0.0 && std::find(o.stages.begin(), o.stages.end(), "sflow") != o.stages.end())
-    load_group_scenes(o, corpus);
+  if (sflow_reads_groups(o) || vae_reads_groups(o)) load_group_scenes(o, corpus);
   return corpus;
 }
 
@@ -396,14 +401,28 @@ void initialise_from_model(const TrainOptions& o, const LoadedModel& init, RunSt
     state.latents = LatentStats::from_json(init.metadata.training["latents"]);
 }
 
-// A batch of VAE windows: x [B, L, 262], valid [B, L].
-std::pair<torch::Tensor, torch::Tensor> vae_batch(const Corpus& corpus, int batch, int min_frames, int max_frames,
-                                                  std::mt19937_64& rng) {
+// A batch of VAE windows: x [B, L, 262], valid [B, L], and how many of them
+// came from group scenes. With a group share, each window comes with that probability from one person
+// of a group scene (a scene, then a person in it, drawn uniformly).
+std::tuple<torch::Tensor, torch::Tensor, int> vae_batch(const Corpus& corpus, int batch, int min_frames,
+                                                        int max_frames, double group_share, std::mt19937_64& rng) {
   std::vector<torch::Tensor> windows;
+  int group_windows = 0;
   int64_t longest = 0;
   std::uniform_int_distribution<size_t> pick(0, corpus.sequences.size() - 1);
+  const bool groups = group_share > 0.0 && !corpus.group_people.empty();
   for (int b = 0; b < batch; ++b) {
-    const auto& seq = corpus.sequences[pick(rng)].features;
+    // No extra draw without groups: runs without them stay what they were.
+    const bool from_group = groups && std::bernoulli_distribution(group_share)(rng);
+    const torch::Tensor* chosen = nullptr;
+    if (from_group) {
+      ++group_windows;
+      const auto& scene = corpus.group_people[std::uniform_int_distribution<size_t>(0, corpus.group_people.size() - 1)(rng)];
+      chosen = &scene[std::uniform_int_distribution<size_t>(0, scene.size() - 1)(rng)];
+    } else {
+      chosen = &corpus.sequences[pick(rng)].features;
+    }
+    const auto& seq = *chosen;
     int64_t T = seq.size(0);
     int64_t lo = std::min<int64_t>(min_frames, T), hi = std::min<int64_t>(max_frames, T);
     int64_t L = std::uniform_int_distribution<int64_t>(lo, hi)(rng);
@@ -420,7 +439,7 @@ std::pair<torch::Tensor, torch::Tensor> vae_batch(const Corpus& corpus, int batc
     x[b].narrow(0, 0, L).copy_(windows[b]);
     valid[b].narrow(0, 0, L).fill_(true);
   }
-  return {x, valid};
+  return {x, valid, group_windows};
 }
 
 // Encodes every sequence to its latent mean, in batches of similar length.
@@ -529,6 +548,8 @@ TrainSummary train_model(const TrainOptions& o) {
   if (o.warm_start && o.init_from.empty()) throw InvalidArgument("--warm-start needs --init-from: the model to start from");
   if (!(o.sflow_group_share >= 0.0 && o.sflow_group_share <= 1.0))
     throw InvalidArgument("the S-Flow group share must be in [0, 1]");
+  if (!(o.vae_group_share >= 0.0 && o.vae_group_share <= 1.0))
+    throw InvalidArgument("the VAE group share must be in [0, 1]");
   if (o.precision != "fp32" && o.precision != "bf16")
     throw InvalidArgument("unknown precision '" + o.precision + "' (expected fp32 or bf16)");
   if (o.threads > 0) torch::set_num_threads(o.threads);
@@ -544,6 +565,9 @@ TrainSummary train_model(const TrainOptions& o) {
   if (!resuming && !o.init_from.empty()) init = std::make_unique<LoadedModel>(load_model(o.init_from));
   const NormalizationStats* known_stats = resuming ? &state.metadata.stats : init ? &init->metadata.stats : nullptr;
   Corpus corpus = load_corpus(o, known_stats);
+  if (vae_reads_groups(o) && corpus.group_people.empty())
+    throw InvalidArgument("--vae-group-share needs group scenes (a corpus with groups/split/train.txt, from "
+                          "`umf data synth --train-groups`)");
   if (!resuming) {
     state.metadata.config = o.config;
     state.metadata.stats = corpus.stats;
@@ -582,15 +606,19 @@ TrainSummary train_model(const TrainOptions& o) {
     latents = state.latents.normalize(raw);
     // The group scenes are encoded apart, so that the statistics above are those of the other data alone.
     std::vector<torch::Tensor> people;
-    for (const auto& g : corpus.group_people) people.insert(people.end(), g.begin(), g.end());
-    if (people.empty()) return;
+    if (sflow_reads_groups(o))
+      for (const auto& g : corpus.group_people) people.insert(people.end(), g.begin(), g.end());
+    if (people.empty()) {
+      corpus.group_people.clear();
+      return;
+    }
     auto all = state.latents.normalize(encode_all(model, people, o));
     int64_t first = 0;
     for (const auto& g : corpus.group_people) {
       group_latents.push_back(all.narrow(0, first, static_cast<int64_t>(g.size())));
       first += static_cast<int64_t>(g.size());
     }
-    // Only S-Flow, after every VAE stage, reads the groups: their latents are all it needs (1.4 GB less for 1,000 scenes).
+    // After every VAE stage only S-Flow reads the groups: their latents are all it needs (1.4 GB less for 1,000 scenes).
     corpus.group_people.clear();
   };
 
@@ -632,7 +660,8 @@ TrainSummary train_model(const TrainOptions& o) {
     if (stage != "vae") ensure_latents();
 
     std::vector<std::string> columns =
-        stage == "vae" ? std::vector<std::string>{"total", "reconstruction", "kl", "velocity", "foot_contact", "bone_length", "pose"}
+        stage == "vae" ? std::vector<std::string>{"total", "reconstruction", "kl", "velocity", "foot_contact", "bone_length", "pose",
+                                                   "group_windows"}
         : stage == "pflow" ? std::vector<std::string>{"total", "stage"}
                            : std::vector<std::string>{"total", "transformation", "reconstruction", "context_agents"};
     LossLog log((fs::path(o.work_dir) / ("loss_" + stage + ".csv")).string(), columns, start_step - 1);
@@ -674,13 +703,14 @@ TrainSummary train_model(const TrainOptions& o) {
       // The backward pass runs outside autocast, as autocast requires.
       std::optional<Bf16Autocast> autocast(std::in_place, bf16);
       if (stage == "vae") {
-        auto [x, valid] = vae_batch(corpus, o.vae_batch, o.min_frames, config.max_frames, rng);
+        auto [x, valid, group_windows] =
+            vae_batch(corpus, o.vae_batch, o.min_frames, config.max_frames, o.vae_group_share, rng);
         const UmfConfig weights = geometric_warmup(config, step, total, vae_warmup);
         auto l = vae_loss(model->vae->forward(x, valid, gen), x, valid, norm, weights);
         loss = l.total;
         values = {l.total.item<double>(),        l.reconstruction.item<double>(), l.kl.item<double>(),
                   l.velocity.item<double>(),     l.foot_contact.item<double>(),   l.bone_length.item<double>(),
-                  l.pose.item<double>()};
+                  l.pose.item<double>(),         static_cast<double>(group_windows)};
       } else if (stage == "pflow") {
         std::uniform_int_distribution<int64_t> pick(0, static_cast<int64_t>(corpus.sequences.size()) - 1);
         std::vector<int64_t> idx(o.flow_batch);
@@ -775,6 +805,7 @@ TrainSummary train_model(const TrainOptions& o) {
     state.step = 0;
     state.metadata.training[stage] = {{"steps", total}, {"final_loss", last_loss},
                                       {"batch", stage == "vae" ? o.vae_batch : o.flow_batch}, {"lr", base_lr}};
+    if (stage == "vae") state.metadata.training[stage]["group_share"] = o.vae_group_share;
     summary.steps_done.emplace_back(stage, total);
     summary.final_losses.emplace_back(stage, last_loss);
     state.seconds = elapsed();

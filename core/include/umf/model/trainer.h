@@ -68,6 +68,11 @@ struct TrainOptions {
   // does from the third person on. Without group scenes every batch is a pair.
   // 0.25 spaced groups and kept pairs apart better than 0.5 (docs/RESULTS.md).
   double sflow_group_share = 0.25;
+  // Share of VAE training windows taken from the people of those group
+  // scenes. Pairs alone never place anyone more than about 2 m from the
+  // first person, so without them a VAE decodes a group's further people
+  // (and a newcomer walking up from 3 m away) close to the pair instead.
+  double vae_group_share = 0.0;
   // "fp32", or "bf16": each step's forward pass under bf16 autocast (the
   // matrix products in bfloat16; weights, optimizer, layer norms, softmax and
   // losses in fp32). About 2x faster per step on a CPU with avx512_bf16

@@ -11,7 +11,12 @@
 #   3. the same VAE 2,400 steps further with the pose term (lambda_pose 1):
 #      the arms reach where they should, so a handshake's hands meet; started
 #      from stage 2, which has learned the gestures, the term keeps them;
-#   4. the text encoder, P-Flow and S-Flow on that VAE; half of S-Flow's
+#   4. the same VAE 1,200 steps further with 30% of its windows from the
+#      people of the group scenes (--vae-group-share 0.3): pairs alone never
+#      put anyone more than about 2 m from the first person, and without this
+#      stage the VAE decodes a group's further people, and a newcomer walking
+#      up from 3 m away, 0.4-1.0 m from where they are;
+#   5. the text encoder, P-Flow and S-Flow on that VAE; a quarter of S-Flow's
 #      3,200 batches come from the group scenes (the first 1-9 people of a
 #      scene as context, the next as target), which S-Flow tells from pairs
 #      by its group token; from two earlier people on it starts the next
@@ -21,7 +26,7 @@
 #   bash samples/train_default.sh [WORK_DIR]
 #
 # Writes WORK_DIR/corpus, WORK_DIR/train-vae, WORK_DIR/train-vae-further,
-# WORK_DIR/train-vae-pose, WORK_DIR/train-flows (checkpoint.pt, loss_*.csv each) and
+# WORK_DIR/train-vae-pose, WORK_DIR/train-vae-groups, WORK_DIR/train-flows (checkpoint.pt, loss_*.csv each) and
 # WORK_DIR/umf-default.umf; copy the latter to samples/models/ to embed it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -55,7 +60,9 @@ train "$work/train-vae-further" "$work/vae.umf" --stages vae --seed 2 --vae-step
 echo '{"lambda_pose": 1}' > "$work/pose-term.json"
 train "$work/train-vae-pose" "$work/vae-pose.umf" --stages vae --seed 3 --vae-steps 2400 --vae-batch 32 --vae-lr 2e-4 \
   --init-from "$work/vae.umf" --warm-start --config "$work/pose-term.json"
+train "$work/train-vae-groups" "$work/vae-groups.umf" --stages vae --seed 4 --vae-steps 1200 --vae-batch 32 \
+  --vae-lr 2e-4 --init-from "$work/vae-pose.umf" --warm-start --config "$work/pose-term.json" --vae-group-share 0.3
 echo '{"lambda_pose": 1, "sflow_group_token": true, "sflow_group_start_noise": 1}' > "$work/flows.json"
 train "$work/train-flows" "$work/umf-default.umf" --stages pflow,sflow --seed 1 \
-  --pflow-steps 3200 --sflow-steps 3200 --flow-batch 64 --flow-lr 2e-4 --sflow-group-share 0.5 \
-  --init-from "$work/vae-pose.umf" --config "$work/flows.json"
+  --pflow-steps 3200 --sflow-steps 3200 --flow-batch 64 --flow-lr 2e-4 --sflow-group-share 0.25 \
+  --init-from "$work/vae-groups.umf" --config "$work/flows.json"

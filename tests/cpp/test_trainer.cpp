@@ -182,8 +182,8 @@ TEST_F(TrainerTest, ResumeContinuesExactly) {
   EXPECT_EQ(lines_of(root / "straight" / "work" / "loss_vae.csv").size(), 7u);
 }
 
-// The context_agents column of an S-Flow loss log: earlier people per batch.
-// One whole-number column of a loss log, by name.
+// One whole-number column of a loss log, by name (S-Flow's context_agents:
+// earlier people per batch; the VAE's group_windows).
 std::vector<int> int_column_of(const fs::path& log, const std::string& name) {
   auto lines = lines_of(log);
   std::vector<int> out;

@@ -402,8 +402,9 @@ void initialise_from_model(const TrainOptions& o, const LoadedModel& init, RunSt
 }
 
 // A batch of VAE windows: x [B, L, 262], valid [B, L], and how many of them
-// came from group scenes. With a group share, each window comes with that probability from one person
-// of a group scene (a scene, then a person in it, drawn uniformly).
+// came from group scenes. With a group share, each window comes with that
+// probability from one person of a group scene (a scene, then a person in it,
+// drawn uniformly).
 std::tuple<torch::Tensor, torch::Tensor, int> vae_batch(const Corpus& corpus, int batch, int min_frames,
                                                         int max_frames, double group_share, std::mt19937_64& rng) {
   std::vector<torch::Tensor> windows;

@@ -64,9 +64,10 @@ struct TrainOptions {
   int max_clips = -1;        // per data set, for quick runs
   // Share of S-Flow batches drawn from the train split of a corpus's groups/
   // folder (scenes of 3+ people, `umf data synth --train-groups`): each such
-  // batch gives S-Flow 2 or more earlier people as its context, as generation
-  // does from the third person on. Without group scenes every batch is a pair.
-  // 0.25 spaced groups and kept pairs apart better than 0.5 (docs/RESULTS.md).
+  // batch gives S-Flow the first 1 to n - 1 people of one scene as its context
+  // and the next as its target, as generation does from the second person on.
+  // Without group scenes every batch is a pair. The default recipe uses 0.25:
+  // against 0.5 it kept handshakes and circles (docs/RESULTS.md, v10).
   double sflow_group_share = 0.25;
   // Share of VAE training windows taken from the people of those group
   // scenes. Pairs alone never place anyone more than about 2 m from the

@@ -367,17 +367,16 @@ void copy_stage_weights(const std::string& stage, const LoadedModel& init, UmfMo
 // is refused. Stages after the last listed one are left out of the result:
 // retraining the VAE of a finished model gives a VAE, not stale flows.
 void initialise_from_model(const TrainOptions& o, const LoadedModel& init, RunState& state, UmfModel& model) {
-  auto listed = [&](const std::string& s) { return std::find(o.stages.begin(), o.stages.end(), s) != o.stages.end(); };
   std::vector<std::string> source_done;
   if (init.metadata.training.contains("completed")) source_done = init.metadata.training["completed"].get<std::vector<std::string>>();
   bool retrained_before = false;
   size_t last_listed = 0;
   for (size_t i = 0; i < kStageOrder.size(); ++i)
-    if (listed(kStageOrder[i])) last_listed = i;
+    if (stage_listed(o, kStageOrder[i])) last_listed = i;
   for (size_t i = 0; i < kStageOrder.size(); ++i) {
     const std::string& stage = kStageOrder[i];
     const bool in_source = std::find(source_done.begin(), source_done.end(), stage) != source_done.end();
-    if (listed(stage)) {
+    if (stage_listed(o, stage)) {
       retrained_before = true;
       if (!o.warm_start) continue;
       if (!in_source)
@@ -397,14 +396,19 @@ void initialise_from_model(const TrainOptions& o, const LoadedModel& init, RunSt
   state.metadata.training["init_from"] = o.init_from;
   if (o.warm_start) state.metadata.training["warm_start"] = true;
   // The copied flows were trained on the source's latent statistics.
-  if (!listed("vae") && init.metadata.training.contains("latents"))
+  if (!stage_listed(o, "vae") && init.metadata.training.contains("latents"))
     state.latents = LatentStats::from_json(init.metadata.training["latents"]);
+}
+
+// One person of a group scene: a scene, then a person in it, drawn uniformly.
+const torch::Tensor& group_person(const Corpus& corpus, std::mt19937_64& rng) {
+  const auto& scene = corpus.group_people[std::uniform_int_distribution<size_t>(0, corpus.group_people.size() - 1)(rng)];
+  return scene[std::uniform_int_distribution<size_t>(0, scene.size() - 1)(rng)];
 }
 
 // A batch of VAE windows: x [B, L, 262], valid [B, L], and how many of them
 // came from group scenes. With a group share, each window comes with that
-// probability from one person of a group scene (a scene, then a person in it,
-// drawn uniformly).
+// probability from one person of a group scene.
 std::tuple<torch::Tensor, torch::Tensor, int> vae_batch(const Corpus& corpus, int batch, int min_frames,
                                                         int max_frames, double group_share, std::mt19937_64& rng) {
   std::vector<torch::Tensor> windows;
@@ -415,15 +419,8 @@ std::tuple<torch::Tensor, torch::Tensor, int> vae_batch(const Corpus& corpus, in
   for (int b = 0; b < batch; ++b) {
     // No extra draw without groups: runs without them stay what they were.
     const bool from_group = groups && std::bernoulli_distribution(group_share)(rng);
-    const torch::Tensor* chosen = nullptr;
-    if (from_group) {
-      ++group_windows;
-      const auto& scene = corpus.group_people[std::uniform_int_distribution<size_t>(0, corpus.group_people.size() - 1)(rng)];
-      chosen = &scene[std::uniform_int_distribution<size_t>(0, scene.size() - 1)(rng)];
-    } else {
-      chosen = &corpus.sequences[pick(rng)].features;
-    }
-    const auto& seq = *chosen;
+    group_windows += from_group;
+    const auto& seq = from_group ? group_person(corpus, rng) : corpus.sequences[pick(rng)].features;
     int64_t T = seq.size(0);
     int64_t lo = std::min<int64_t>(min_frames, T), hi = std::min<int64_t>(max_frames, T);
     int64_t L = std::uniform_int_distribution<int64_t>(lo, hi)(rng);
@@ -624,7 +621,7 @@ TrainSummary train_model(const TrainOptions& o) {
   };
 
   for (const auto& stage : kStageOrder) {
-    if (std::find(o.stages.begin(), o.stages.end(), stage) == o.stages.end() || is_done(stage)) continue;
+    if (!stage_listed(o, stage) || is_done(stage)) continue;
     const int total = stage == "vae" ? o.vae_steps : stage == "pflow" ? o.pflow_steps : o.sflow_steps;
     const double base_lr = stage == "vae" ? o.vae_lr : o.flow_lr;
     // The geometric warm-up protects a random decoder from collapsing; a

@@ -121,6 +121,14 @@ void add_train_command(CLI::App& app) {
                   "Share of VAE training windows taken from the people of the corpus's group scenes (train split), "
                   "so that the VAE can place people as far out as groups do; 0 trains on singles and pairs only")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd->add_flag("--sflow-uniform-context", t.sflow_uniform_context,
+                "Draw a group batch's context size uniformly over 1 to the largest scene's people - 1, instead of "
+                "from a scene picked at random (which makes small contexts the most common)");
+  cmd->add_option("--pflow-group-share", t.pflow_group_share,
+                  "Share of P-Flow training rows taken from the first person of the corpus's group scenes, with the "
+                  "scene's caption, so that P-Flow reads a group prompt's later clauses as someone else's; 0 trains "
+                  "on singles and pairs only")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   add_precision_option(cmd, t.precision,
                        "fp32, or bf16: matrix products in bfloat16 under autocast, weights and losses in fp32 (about "
                        "2x faster with avx512_bf16); --resume keeps the run's own");
@@ -134,7 +142,8 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--threads", t.threads, "CPU threads")->capture_default_str();
   cmd->add_option("--init-from", t.init_from,
                   "A finished model whose weights, normalisation and vocabulary seed the run; stages not in "
-                  "--stages and before the last listed one are taken from it (later ones are left out)");
+                  "--stages and before the last listed one are taken from it (later ones are left out); a run "
+                  "that trains P-Flow without --warm-start builds its own vocabulary");
   cmd->add_flag("--warm-start", t.warm_start,
                 "With --init-from: the stages in --stages start from its weights too (train further or "
                 "fine-tune) instead of a random initialisation");

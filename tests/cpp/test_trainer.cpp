@@ -177,7 +177,7 @@ TEST_F(TrainerTest, ResumeContinuesExactly) {
   // The loss log has every step once, in order, despite the interruption.
   auto log = lines_of(root / "resumed" / "work" / "loss_pflow.csv");
   ASSERT_EQ(log.size(), 7u);
-  EXPECT_EQ(log[0].rfind("step,total,stage,lr", 0), 0u) << log[0];
+  EXPECT_EQ(log[0].rfind("step,total,stage,group_rows,lr", 0), 0u) << log[0];
   for (int s = 0; s < 6; ++s) EXPECT_EQ(log[s + 1].substr(0, log[s + 1].find(',')), std::to_string(s));
   EXPECT_EQ(lines_of(root / "straight" / "work" / "loss_vae.csv").size(), 7u);
 }
@@ -202,22 +202,30 @@ std::vector<int> int_column_of(const fs::path& log, const std::string& name) {
 
 // A group batch's context size is that of a scene drawn at random: the scene
 // of 3 gives 1 or 2 (its second and third person), the scene of 10 any of
-// 1 .. 9 alike.
+// 1 .. 9 alike. Drawn uniformly, every size up to the largest scene's comes alike.
 TEST(GroupContextSize, FollowsTheContextsGenerationGivesEachScene) {
   std::mt19937_64 rng(5);
   const int draws = 40000;
   std::map<int64_t, int> counts;
-  for (int i = 0; i < draws; ++i) ++counts[draw_group_context_size({3, 10}, 9, rng)];
+  for (int i = 0; i < draws; ++i) ++counts[draw_group_context_size({3, 10}, 9, false, rng)];
   ASSERT_EQ(counts.size(), 9u);
   for (int64_t a = 1; a <= 2; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 0.25 + 0.5 / 9, 0.01) << a;
   for (int64_t a = 3; a <= 9; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 0.5 / 9, 0.01) << a;
   // Never more earlier people than the model holds.
-  for (int i = 0; i < 200; ++i) EXPECT_LE(draw_group_context_size({10}, 4, rng), 4);
-  EXPECT_THROW(draw_group_context_size({}, 9, rng), InvalidArgument);
-  EXPECT_THROW(draw_group_context_size({2}, 9, rng), InvalidArgument);
+  for (int i = 0; i < 200; ++i) EXPECT_LE(draw_group_context_size({10}, 4, false, rng), 4);
+  EXPECT_THROW(draw_group_context_size({}, 9, false, rng), InvalidArgument);
+  EXPECT_THROW(draw_group_context_size({2}, 9, false, rng), InvalidArgument);
+
+  // Uniform: each of 1 .. 9 alike, however few scenes of 10 there are.
+  counts.clear();
+  for (int i = 0; i < draws; ++i) ++counts[draw_group_context_size({3, 3, 3, 4, 10}, 9, true, rng)];
+  ASSERT_EQ(counts.size(), 9u);
+  for (int64_t a = 1; a <= 9; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 1.0 / 9, 0.01) << a;
+  for (int i = 0; i < 200; ++i) EXPECT_LE(draw_group_context_size({3, 10}, 4, true, rng), 4);
+  EXPECT_THROW(draw_group_context_size({3, 2}, 9, true, rng), InvalidArgument);
 }
 
-// Group scenes reach S-Flow alone. Trained with them or without, the VAE,
+// Group scenes for S-Flow reach S-Flow alone. Trained with them or without, the VAE,
 // the text encoder and P-Flow come out bit for bit the same; with them some
 // S-Flow batches give the first people of one scene as the context, as
 // generation does from the second person on.
@@ -315,6 +323,72 @@ TEST_F(TrainerTest, VaeGroupShareTakesWindowsFromGroupPeople) {
   EXPECT_FALSE(fs::exists(none.out));
 }
 
+// P-Flow with a group share: every row of a share-1 run is a group scene's
+// first person, the model records the share, and the text encoder, trained
+// afresh, reads a vocabulary that knows the group captions' words. With
+// groups for S-Flow alone it is built from singles and pairs; a warm start
+// keeps the source's vocabulary, as its text encoder was trained with it.
+TEST_F(TrainerTest, PflowGroupShareTrainsOnGroupCaptions) {
+  LoadOptions load;
+  load.fps = test::tiny_config().fps;
+  std::vector<std::string> group_words;
+  for (const auto& scene : load_dataset((root / "corpus" / "groups").string(), load))
+    for (const auto& cap : scene.captions)
+      for (const auto& w : Vocabulary::split(cap.text)) group_words.push_back(w);
+  ASSERT_FALSE(group_words.empty());
+  auto unknown_group_words = [&](const Vocabulary& v) {
+    std::string all;
+    for (const auto& w : group_words) all += w + " ";
+    return v.encode(all, 10000).unknown_words;
+  };
+
+  // The tiny preset's 64 words hold the most frequent only.
+  const int vocab_size = 512;
+  TrainOptions o = options("pflow-groups");
+  o.init_from = model_path("straight");
+  o.stages = {"pflow"};
+  o.config.vocab_size = vocab_size;
+  o.pflow_group_share = 1.0;
+  ASSERT_TRUE(train_model(o).finished);
+  auto rows = int_column_of(root / "pflow-groups" / "work" / "loss_pflow.csv", "group_rows");
+  ASSERT_EQ(rows.size(), 6u);
+  EXPECT_TRUE(std::all_of(rows.begin(), rows.end(), [&](int n) { return n == o.flow_batch; }));
+  auto straight_rows = int_column_of(root / "straight" / "work" / "loss_pflow.csv", "group_rows");
+  EXPECT_TRUE(std::all_of(straight_rows.begin(), straight_rows.end(), [](int n) { return n == 0; }));
+  auto grouped = load_model(model_path("pflow-groups"));
+  EXPECT_EQ(grouped.metadata.training.at("pflow").at("group_share").get<double>(), 1.0);
+  EXPECT_TRUE(unknown_group_words(grouped.metadata.vocabulary).empty());
+
+  // P-Flow on singles and pairs, S-Flow on groups too: only P-Flow trains the
+  // text encoder, so the group words stay out.
+  TrainOptions plain = options("pflow-plain");
+  plain.init_from = model_path("straight");
+  plain.stages = {"pflow", "sflow"};
+  plain.config.vocab_size = vocab_size;
+  ASSERT_TRUE(train_model(plain).finished);
+  const Vocabulary plain_vocab = load_model(model_path("pflow-plain")).metadata.vocabulary;
+  EXPECT_FALSE(unknown_group_words(plain_vocab).empty());
+
+  // A warm start keeps the source's vocabulary whatever it reads.
+  TrainOptions warm = options("pflow-warm");
+  warm.init_from = model_path("pflow-plain");
+  warm.warm_start = true;
+  warm.stages = {"pflow"};
+  warm.config.vocab_size = vocab_size;
+  warm.pflow_group_share = 0.5;
+  ASSERT_TRUE(train_model(warm).finished);
+  EXPECT_EQ(load_model(model_path("pflow-warm")).metadata.vocabulary.to_json(), plain_vocab.to_json());
+
+  // A share without group scenes is an error, before any training.
+  TrainOptions none = options("pflow-groups-none");
+  none.data = {(root / "corpus" / "interhuman").string()};
+  none.init_from = model_path("straight");
+  none.stages = {"pflow"};
+  none.pflow_group_share = 0.5;
+  EXPECT_THROW(train_model(none), InvalidArgument);
+  EXPECT_FALSE(fs::exists(none.out));
+}
+
 // The total loss of every step in a loss log.
 std::vector<double> total_losses_of(const fs::path& log) {
   auto lines = lines_of(log);
@@ -393,6 +467,9 @@ TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {
   EXPECT_THROW(train_model(bad), InvalidArgument);
   bad = options("bad");
   bad.vae_group_share = -0.1;
+  EXPECT_THROW(train_model(bad), InvalidArgument);
+  bad = options("bad");
+  bad.pflow_group_share = 2.0;
   EXPECT_THROW(train_model(bad), InvalidArgument);
   bad = options("bad");
   bad.precision = "fp16";

@@ -109,6 +109,8 @@ bool stage_listed(const TrainOptions& o, const std::string& stage) {
 }
 bool sflow_reads_groups(const TrainOptions& o) { return o.sflow_group_share > 0.0 && stage_listed(o, "sflow"); }
 bool vae_reads_groups(const TrainOptions& o) { return o.vae_group_share > 0.0 && stage_listed(o, "vae"); }
+bool pflow_reads_groups(const TrainOptions& o) { return o.pflow_group_share > 0.0 && stage_listed(o, "pflow"); }
+bool flows_read_groups(const TrainOptions& o) { return sflow_reads_groups(o) || pflow_reads_groups(o); }
 
 // The train split of every corpus folder's groups/ (empty when there is none).
 void load_group_scenes(const TrainOptions& o, Corpus& corpus) {
@@ -174,13 +176,18 @@ Corpus load_corpus(const TrainOptions& o, const NormalizationStats* known_stats)
     clips[c].people.clear();  // the tensors hold the data now
     clips[c].people.shrink_to_fit();
   }
-  if (sflow_reads_groups(o) || vae_reads_groups(o)) load_group_scenes(o, corpus);
+  if (flows_read_groups(o) || vae_reads_groups(o)) load_group_scenes(o, corpus);
   return corpus;
 }
 
+// From the captions that train the text encoder (through P-Flow): a group
+// scene's too ("a third walks up") when P-Flow reads them. A word only S-Flow
+// read would keep its random embedding.
 Vocabulary build_vocabulary(const Corpus& corpus, const TrainOptions& o) {
   std::vector<std::string> texts;
   for (const auto& caps : corpus.captions) texts.insert(texts.end(), caps.begin(), caps.end());
+  if (pflow_reads_groups(o))
+    for (const auto& caps : corpus.group_captions) texts.insert(texts.end(), caps.begin(), caps.end());
   Vocabulary vocab = Vocabulary::build(texts, 1, o.config.vocab_size);
   if (!o.wordnet_dir.empty() && fs::is_directory(o.wordnet_dir)) {
     WordNet wn = WordNet::load(o.wordnet_dir);
@@ -475,14 +482,17 @@ torch::Tensor encode_all(UmfModel& model, const std::vector<torch::Tensor>& sequ
   return latents;
 }
 
+// One of a clip's captions, drawn uniformly ("" when it has none).
+std::vector<int64_t> one_caption_ids(const std::vector<std::string>& caps, const Vocabulary& vocab, int max_len,
+                                     std::mt19937_64& rng) {
+  std::string text = caps.empty() ? "" : caps[std::uniform_int_distribution<size_t>(0, caps.size() - 1)(rng)];
+  return vocab.encode(text, max_len).ids;
+}
+
 torch::Tensor caption_ids(const std::vector<std::vector<std::string>>& captions, const Vocabulary& vocab,
                           const std::vector<int>& clips, int max_len, std::mt19937_64& rng) {
   std::vector<std::vector<int64_t>> ids;
-  for (int c : clips) {
-    const auto& caps = captions[c];
-    std::string text = caps.empty() ? "" : caps[std::uniform_int_distribution<size_t>(0, caps.size() - 1)(rng)];
-    ids.push_back(vocab.encode(text, max_len).ids);
-  }
+  for (int c : clips) ids.push_back(one_caption_ids(captions[c], vocab, max_len, rng));
   return batch_token_ids(ids);
 }
 
@@ -522,10 +532,13 @@ void keep_training_buffers_on_the_heap() {
 
 }  // namespace
 
-int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t most_context, std::mt19937_64& rng) {
+int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t most_context, bool uniform,
+                                std::mt19937_64& rng) {
   if (sizes.empty() || most_context < 1) throw InvalidArgument("group batches need a scene of 3 people or more");
-  const int64_t n = sizes[std::uniform_int_distribution<size_t>(0, sizes.size() - 1)(rng)];
-  if (n < 3) throw InvalidArgument("a group scene for S-Flow has 3 people or more");
+  if (*std::min_element(sizes.begin(), sizes.end()) < 3)
+    throw InvalidArgument("a group scene for S-Flow has 3 people or more");
+  const int64_t n = uniform ? *std::max_element(sizes.begin(), sizes.end())
+                            : sizes[std::uniform_int_distribution<size_t>(0, sizes.size() - 1)(rng)];
   return std::uniform_int_distribution<int64_t>(1, std::min(n - 1, most_context))(rng);
 }
 
@@ -548,6 +561,8 @@ TrainSummary train_model(const TrainOptions& o) {
     throw InvalidArgument("the S-Flow group share must be in [0, 1]");
   if (!(o.vae_group_share >= 0.0 && o.vae_group_share <= 1.0))
     throw InvalidArgument("the VAE group share must be in [0, 1]");
+  if (!(o.pflow_group_share >= 0.0 && o.pflow_group_share <= 1.0))
+    throw InvalidArgument("the P-Flow group share must be in [0, 1]");
   if (o.precision != "fp32" && o.precision != "bf16")
     throw InvalidArgument("unknown precision '" + o.precision + "' (expected fp32 or bf16)");
   if (o.threads > 0) torch::set_num_threads(o.threads);
@@ -563,13 +578,17 @@ TrainSummary train_model(const TrainOptions& o) {
   if (!resuming && !o.init_from.empty()) init = std::make_unique<LoadedModel>(load_model(o.init_from));
   const NormalizationStats* known_stats = resuming ? &state.metadata.stats : init ? &init->metadata.stats : nullptr;
   Corpus corpus = load_corpus(o, known_stats);
-  if (vae_reads_groups(o) && corpus.group_people.empty())
-    throw InvalidArgument("--vae-group-share needs group scenes (a corpus with groups/split/train.txt, from "
-                          "`umf data synth --train-groups`)");
+  for (const auto& [reads, flag] : {std::pair{vae_reads_groups(o), "--vae-group-share"},
+                                    std::pair{pflow_reads_groups(o), "--pflow-group-share"}})
+    if (reads && corpus.group_people.empty())
+      throw InvalidArgument(std::string(flag) + " needs group scenes (a corpus with groups/split/train.txt, from "
+                            "`umf data synth --train-groups`)");
   if (!resuming) {
     state.metadata.config = o.config;
     state.metadata.stats = corpus.stats;
-    state.metadata.vocabulary = init ? init->metadata.vocabulary : build_vocabulary(corpus, o);
+    // A text encoder trained afresh may read a vocabulary of its own.
+    const bool fresh_text = stage_listed(o, "pflow") && !o.warm_start;
+    state.metadata.vocabulary = init && !fresh_text ? init->metadata.vocabulary : build_vocabulary(corpus, o);
     state.metadata.training = {{"data", o.data},
                                {"clips", corpus.captions.size()},
                                {"sequences", corpus.sequences.size()},
@@ -604,7 +623,7 @@ TrainSummary train_model(const TrainOptions& o) {
     latents = state.latents.normalize(raw);
     // The group scenes are encoded apart, so that the statistics above are those of the other data alone.
     std::vector<torch::Tensor> people;
-    if (sflow_reads_groups(o))
+    if (flows_read_groups(o))
       for (const auto& g : corpus.group_people) people.insert(people.end(), g.begin(), g.end());
     if (people.empty()) {
       corpus.group_people.clear();
@@ -616,7 +635,7 @@ TrainSummary train_model(const TrainOptions& o) {
       group_latents.push_back(all.narrow(0, first, static_cast<int64_t>(g.size())));
       first += static_cast<int64_t>(g.size());
     }
-    // After every VAE stage only S-Flow reads the groups: their latents are all it needs (1.4 GB less for 1,000 scenes).
+    // After every VAE stage the flows read the groups' latents only (1.4 GB less for 1,000 scenes).
     corpus.group_people.clear();
   };
 
@@ -660,7 +679,7 @@ TrainSummary train_model(const TrainOptions& o) {
     std::vector<std::string> columns =
         stage == "vae" ? std::vector<std::string>{"total", "reconstruction", "kl", "velocity", "foot_contact", "bone_length", "pose",
                                                    "group_windows"}
-        : stage == "pflow" ? std::vector<std::string>{"total", "stage"}
+        : stage == "pflow" ? std::vector<std::string>{"total", "stage", "group_rows"}
                            : std::vector<std::string>{"total", "transformation", "reconstruction", "context_agents"};
     LossLog log((fs::path(o.work_dir) / ("loss_" + stage + ".csv")).string(), columns, start_step - 1);
 
@@ -711,26 +730,40 @@ TrainSummary train_model(const TrainOptions& o) {
                   l.pose.item<double>(),         static_cast<double>(group_windows)};
       } else if (stage == "pflow") {
         std::uniform_int_distribution<int64_t> pick(0, static_cast<int64_t>(corpus.sequences.size()) - 1);
-        std::vector<int64_t> idx(o.flow_batch);
-        std::vector<int> clips(o.flow_batch);
-        std::vector<int64_t> tokens(o.flow_batch);
+        std::uniform_int_distribution<size_t> pick_scene(0, std::max<size_t>(group_latents.size(), 1) - 1);
+        // Per row: a sequence of the corpus, or (scene >= 0) a group scene's first person.
+        std::vector<int64_t> idx(o.flow_batch), scene(o.flow_batch, -1), tokens(o.flow_batch);
+        int group_rows = 0;
         for (int b = 0; b < o.flow_batch; ++b) {
-          idx[b] = pick(rng);
-          clips[b] = corpus.sequences[idx[b]].clip;
-          tokens[b] = corpus.sequences[idx[b]].dataset;
+          // No extra draw without a share: such runs stay what they were.
+          if (pflow_reads_groups(o) && std::bernoulli_distribution(o.pflow_group_share)(rng)) {
+            scene[b] = static_cast<int64_t>(pick_scene(rng));
+            tokens[b] = 1;  // multi-person data, as generation asks of a group's first person
+            ++group_rows;
+          } else {
+            idx[b] = pick(rng);
+            tokens[b] = corpus.sequences[idx[b]].dataset;
+          }
         }
-        auto z1 = latents.index_select(0, torch::tensor(idx));
-        auto ids = caption_ids(corpus.captions, state.metadata.vocabulary, clips, config.text_max_len, rng);
-        auto l = model->pflow->training_loss(model->text, ids, z1, torch::tensor(tokens), -1, gen);
+        std::vector<torch::Tensor> rows;
+        std::vector<std::vector<int64_t>> caption_rows;
+        for (int b = 0; b < o.flow_batch; ++b) {
+          const bool group = scene[b] >= 0;
+          rows.push_back(group ? group_latents[scene[b]][0] : latents[idx[b]]);
+          const auto& caps = group ? corpus.group_captions[scene[b]] : corpus.captions[corpus.sequences[idx[b]].clip];
+          caption_rows.push_back(one_caption_ids(caps, state.metadata.vocabulary, config.text_max_len, rng));
+        }
+        auto l = model->pflow->training_loss(model->text, batch_token_ids(caption_rows), torch::stack(rows),
+                                             torch::tensor(tokens), -1, gen);
         loss = l.loss;
-        values = {l.loss.item<double>(), static_cast<double>(l.stage)};
+        values = {l.loss.item<double>(), static_cast<double>(l.stage), static_cast<double>(group_rows)};
       } else if (!group_latents.empty() && most_context >= 1 &&
                  std::bernoulli_distribution(o.sflow_group_share)(rng)) {
         // Generation gives S-Flow the people of a group one by one, in the
         // order its prompt introduces them ("two people shake hands, then a
         // third walks up"): a group batch trains that, one context size per
         // batch, each scene's first A people as context and the next as target.
-        const int64_t A = draw_group_context_size(group_sizes, most_context, rng);
+        const int64_t A = draw_group_context_size(group_sizes, most_context, o.sflow_uniform_context, rng);
         std::vector<int> eligible;
         for (size_t g = 0; g < group_latents.size(); ++g)
           if (group_latents[g].size(0) > A) eligible.push_back(static_cast<int>(g));
@@ -804,6 +837,11 @@ TrainSummary train_model(const TrainOptions& o) {
     state.metadata.training[stage] = {{"steps", total}, {"final_loss", last_loss},
                                       {"batch", stage == "vae" ? o.vae_batch : o.flow_batch}, {"lr", base_lr}};
     if (stage == "vae") state.metadata.training[stage]["group_share"] = o.vae_group_share;
+    if (stage == "pflow") state.metadata.training[stage]["group_share"] = o.pflow_group_share;
+    if (stage == "sflow") {
+      state.metadata.training[stage]["group_share"] = o.sflow_group_share;
+      state.metadata.training[stage]["uniform_context"] = o.sflow_uniform_context;
+    }
     summary.steps_done.emplace_back(stage, total);
     summary.final_losses.emplace_back(stage, last_loss);
     state.seconds = elapsed();

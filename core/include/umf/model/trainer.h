@@ -54,6 +54,8 @@ struct TrainOptions {
   // this run: every stage not listed in `stages` is taken from it as trained
   // (the ablations of the paper's Table 5 share one VAE this way). The
   // configuration may change only in parts that the listed stages rebuild.
+  // A run that trains P-Flow afresh (without warm_start) trains the text
+  // encoder afresh too, and builds its own vocabulary from its captions.
   std::string init_from;
   // With init_from: the listed stages also start from its weights (with a
   // fresh optimizer and schedule) instead of a random initialisation, to
@@ -69,11 +71,18 @@ struct TrainOptions {
   // Without group scenes every batch is a pair. The default recipe uses 0.25:
   // against 0.5 it kept handshakes and circles (docs/RESULTS.md, v10).
   double sflow_group_share = 0.25;
+  // Draw a group batch's context size uniformly (draw_group_context_size).
+  bool sflow_uniform_context = false;
   // Share of VAE training windows taken from the people of those group
   // scenes. Pairs alone never place anyone more than about 2 m from the
   // first person, so without them a VAE decodes a group's further people
   // (and a newcomer walking up from 3 m away) close to the pair instead.
   double vae_group_share = 0.0;
+  // Share of P-Flow training rows taken from the first person of a group
+  // scene, with the scene's caption ("two people shake hands, then a third
+  // walks up and waves"). Generation hands P-Flow the whole prompt of a group;
+  // trained on pairs alone it reads the later clauses as the first person's.
+  double pflow_group_share = 0.0;
   // "fp32", or "bf16": each step's forward pass under bf16 autocast (the
   // matrix products in bfloat16; weights, optimizer, layer norms, softmax and
   // losses in fp32). About 2x faster per step on a CPU with avx512_bf16
@@ -101,7 +110,10 @@ TrainSummary train_model(const TrainOptions& options);
 // is the first alone), so the size is drawn from a scene picked at random
 // among `sizes` (people per scene, each 3 or more), uniform in
 // 1 .. min(n - 1, most_context): small contexts, which every group needs,
-// come most often.
-int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t most_context, std::mt19937_64& rng);
+// come most often. With `uniform`, every size from 1 to the largest scene's
+// n - 1 (at most most_context) comes alike, so that the few large scenes
+// train the large contexts as often as the small ones.
+int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t most_context, bool uniform,
+                                std::mt19937_64& rng);
 
 }  // namespace umf

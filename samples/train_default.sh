@@ -16,7 +16,10 @@
 #      put anyone more than about 2 m from the first person, and without this
 #      stage the VAE decodes a group's further people, and a newcomer walking
 #      up from 3 m away, 0.4-1.0 m from where they are;
-#   5. the text encoder, P-Flow and S-Flow on that VAE; a quarter of S-Flow's
+#   5. the text encoder, P-Flow and S-Flow on that VAE; 15% of P-Flow's rows
+#      are a group scene's first person with the scene's caption, so that
+#      P-Flow reads "two people shake hands, then a third walks up and waves"
+#      as a handshake; a quarter of S-Flow's
 #      3,200 batches come from the group scenes (the first 1-9 people of a
 #      scene as context, the next as target), which S-Flow tells from pairs
 #      by its group token; from two earlier people on it starts the next
@@ -65,4 +68,4 @@ train "$work/train-vae-groups" "$work/vae-groups.umf" --stages vae --seed 4 --va
 echo '{"lambda_pose": 1, "sflow_group_token": true, "sflow_group_start_noise": 1}' > "$work/flows.json"
 train "$work/train-flows" "$work/umf-default.umf" --stages pflow,sflow --seed 1 \
   --pflow-steps 3200 --sflow-steps 3200 --flow-batch 64 --flow-lr 2e-4 --sflow-group-share 0.25 \
-  --init-from "$work/vae-groups.umf" --config "$work/flows.json"
+  --pflow-group-share 0.15 --init-from "$work/vae-groups.umf" --config "$work/flows.json"

@@ -121,9 +121,11 @@ void add_train_command(CLI::App& app) {
                   "Share of VAE training windows taken from the people of the corpus's group scenes (train split), "
                   "so that the VAE can place people as far out as groups do; 0 trains on singles and pairs only")
       ->capture_default_str()->check(CLI::Range(0.0, 1.0));
-  cmd->add_flag("--sflow-uniform-context", t.sflow_uniform_context,
-                "Draw a group batch's context size uniformly over 1 to the largest scene's people - 1, instead of "
-                "from a scene picked at random (which makes small contexts the most common)");
+  cmd->add_option("--sflow-uniform-context", t.sflow_uniform_context,
+                  "Share of S-Flow group batches whose context size is drawn uniformly over 1 to the largest "
+                  "scene's people - 1, instead of from a scene picked at random (which makes small contexts the "
+                  "most common)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--pflow-group-share", t.pflow_group_share,
                   "Share of P-Flow training rows taken from the first person of the corpus's group scenes, with the "
                   "scene's caption, so that P-Flow reads a group prompt's later clauses as someone else's; 0 trains "

@@ -472,6 +472,9 @@ TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {
   bad.pflow_group_share = 2.0;
   EXPECT_THROW(train_model(bad), InvalidArgument);
   bad = options("bad");
+  bad.sflow_uniform_context = -1.0;
+  EXPECT_THROW(train_model(bad), InvalidArgument);
+  bad = options("bad");
   bad.precision = "fp16";
   EXPECT_THROW(train_model(bad), InvalidArgument);
   EXPECT_FALSE(fs::exists(bad.out));

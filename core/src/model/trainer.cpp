@@ -563,6 +563,8 @@ TrainSummary train_model(const TrainOptions& o) {
     throw InvalidArgument("the VAE group share must be in [0, 1]");
   if (!(o.pflow_group_share >= 0.0 && o.pflow_group_share <= 1.0))
     throw InvalidArgument("the P-Flow group share must be in [0, 1]");
+  if (!(o.sflow_uniform_context >= 0.0 && o.sflow_uniform_context <= 1.0))
+    throw InvalidArgument("the S-Flow uniform context share must be in [0, 1]");
   if (o.precision != "fp32" && o.precision != "bf16")
     throw InvalidArgument("unknown precision '" + o.precision + "' (expected fp32 or bf16)");
   if (o.threads > 0) torch::set_num_threads(o.threads);
@@ -763,7 +765,9 @@ TrainSummary train_model(const TrainOptions& o) {
         // order its prompt introduces them ("two people shake hands, then a
         // third walks up"): a group batch trains that, one context size per
         // batch, each scene's first A people as context and the next as target.
-        const int64_t A = draw_group_context_size(group_sizes, most_context, o.sflow_uniform_context, rng);
+        // No extra draw without a uniform share: such runs stay what they were.
+        const bool uniform = o.sflow_uniform_context > 0.0 && std::bernoulli_distribution(o.sflow_uniform_context)(rng);
+        const int64_t A = draw_group_context_size(group_sizes, most_context, uniform, rng);
         std::vector<int> eligible;
         for (size_t g = 0; g < group_latents.size(); ++g)
           if (group_latents[g].size(0) > A) eligible.push_back(static_cast<int>(g));

@@ -71,8 +71,10 @@ struct TrainOptions {
   // Without group scenes every batch is a pair. The default recipe uses 0.25:
   // against 0.5 it kept handshakes and circles (docs/RESULTS.md, v10).
   double sflow_group_share = 0.25;
-  // Draw a group batch's context size uniformly (draw_group_context_size).
-  bool sflow_uniform_context = false;
+  // Share of group batches whose context size is drawn uniformly
+  // (draw_group_context_size). At 1 the large contexts spread groups out but
+  // the demo's third person lost its wave (docs/RESULTS.md, v11).
+  double sflow_uniform_context = 0.0;
   // Share of VAE training windows taken from the people of those group
   // scenes. Pairs alone never place anyone more than about 2 m from the
   // first person, so without them a VAE decodes a group's further people

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <numeric>
 #include <random>
@@ -454,30 +455,24 @@ TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {
   EXPECT_THROW(train_model(o), InvalidArgument);
   EXPECT_EQ(fs::last_write_time(fs::path(o.work_dir) / "checkpoint.pt"), before);
   TrainOptions bad = options("bad");
-  bad.stages = {"vae", "diffusion"};
-  EXPECT_THROW(train_model(bad), InvalidArgument);
-  bad = options("bad");
   bad.data = {(root / "nowhere").string()};
   EXPECT_THROW(train_model(bad), DataError);
-  bad = options("bad");
-  bad.resume = true;
-  EXPECT_THROW(train_model(bad), InvalidArgument);
-  bad = options("bad");
-  bad.sflow_group_share = 1.5;
-  EXPECT_THROW(train_model(bad), InvalidArgument);
-  bad = options("bad");
-  bad.vae_group_share = -0.1;
-  EXPECT_THROW(train_model(bad), InvalidArgument);
-  bad = options("bad");
-  bad.pflow_group_share = 2.0;
-  EXPECT_THROW(train_model(bad), InvalidArgument);
-  bad = options("bad");
-  bad.sflow_uniform_context = -1.0;
-  EXPECT_THROW(train_model(bad), InvalidArgument);
-  bad = options("bad");
-  bad.precision = "fp16";
-  EXPECT_THROW(train_model(bad), InvalidArgument);
   EXPECT_FALSE(fs::exists(bad.out));
+  const std::vector<std::pair<std::string, std::function<void(TrainOptions&)>>> refused = {
+      {"unknown stage", [](TrainOptions& b) { b.stages = {"vae", "diffusion"}; }},
+      {"resume without a checkpoint", [](TrainOptions& b) { b.resume = true; }},
+      {"S-Flow group share 1.5", [](TrainOptions& b) { b.sflow_group_share = 1.5; }},
+      {"VAE group share -0.1", [](TrainOptions& b) { b.vae_group_share = -0.1; }},
+      {"P-Flow group share 2", [](TrainOptions& b) { b.pflow_group_share = 2.0; }},
+      {"uniform context share -1", [](TrainOptions& b) { b.sflow_uniform_context = -1.0; }},
+      {"precision fp16", [](TrainOptions& b) { b.precision = "fp16"; }},
+  };
+  for (const auto& [what, spoil] : refused) {
+    bad = options("bad");
+    spoil(bad);
+    EXPECT_THROW(train_model(bad), InvalidArgument) << what;
+    EXPECT_FALSE(fs::exists(bad.out)) << what;
+  }
 }
 
 TEST_F(TrainerTest, GeneratorRunsAlgorithmOneForAnyNumberOfAgents) {

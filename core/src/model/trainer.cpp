@@ -557,14 +557,11 @@ TrainSummary train_model(const TrainOptions& o) {
     throw InvalidArgument(checkpoint + " exists: pass --resume to continue it, or choose another work folder");
   if (o.resume && !fs::exists(checkpoint)) throw InvalidArgument(checkpoint + " does not exist: nothing to resume");
   if (o.warm_start && o.init_from.empty()) throw InvalidArgument("--warm-start needs --init-from: the model to start from");
-  if (!(o.sflow_group_share >= 0.0 && o.sflow_group_share <= 1.0))
-    throw InvalidArgument("the S-Flow group share must be in [0, 1]");
-  if (!(o.vae_group_share >= 0.0 && o.vae_group_share <= 1.0))
-    throw InvalidArgument("the VAE group share must be in [0, 1]");
-  if (!(o.pflow_group_share >= 0.0 && o.pflow_group_share <= 1.0))
-    throw InvalidArgument("the P-Flow group share must be in [0, 1]");
-  if (!(o.sflow_uniform_context >= 0.0 && o.sflow_uniform_context <= 1.0))
-    throw InvalidArgument("the S-Flow uniform context share must be in [0, 1]");
+  for (const auto& [share, what] : {std::pair{o.sflow_group_share, "S-Flow group share"},
+                                    std::pair{o.vae_group_share, "VAE group share"},
+                                    std::pair{o.pflow_group_share, "P-Flow group share"},
+                                    std::pair{o.sflow_uniform_context, "S-Flow uniform context share"}})
+    if (!(share >= 0.0 && share <= 1.0)) throw InvalidArgument(std::string("the ") + what + " must be in [0, 1]");
   if (o.precision != "fp32" && o.precision != "bf16")
     throw InvalidArgument("unknown precision '" + o.precision + "' (expected fp32 or bf16)");
   if (o.threads > 0) torch::set_num_threads(o.threads);
@@ -747,6 +744,7 @@ TrainSummary train_model(const TrainOptions& o) {
             tokens[b] = corpus.sequences[idx[b]].dataset;
           }
         }
+        // Captions are drawn after every row, in the order runs without a share have always drawn them.
         std::vector<torch::Tensor> rows;
         std::vector<std::vector<int64_t>> caption_rows;
         for (int b = 0; b < o.flow_batch; ++b) {

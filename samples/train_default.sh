@@ -30,7 +30,8 @@
 #
 # Writes WORK_DIR/corpus, WORK_DIR/train-vae, WORK_DIR/train-vae-further,
 # WORK_DIR/train-vae-pose, WORK_DIR/train-vae-groups, WORK_DIR/train-flows (checkpoint.pt, loss_*.csv each) and
-# WORK_DIR/umf-default.umf; copy the latter to samples/models/ to embed it.
+# WORK_DIR/umf-default.umf. To embed it, write its half-precision copy:
+#   build/bin/umf model compact --in WORK_DIR/umf-default.umf --out samples/models/umf-default.umf
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work=${1:-out/default-model}

@@ -174,7 +174,7 @@ class Engine:
             lines = [line for line in err.strip().splitlines() if line.strip()]
             message = lines[-1] if lines else f"umf exited with code {process.returncode}"
             raise EngineError(message.removeprefix("umf: error: ").removeprefix("umf: "))
-        return out
+        return out, err
 
     def _generate_cli(self, request, path, progress, cancel):
         work = tempfile.mkdtemp(prefix="umf-blender-")
@@ -233,10 +233,14 @@ class Engine:
         args = ["export", "--scene", scene.path, "--out", path]
         if rig is not None:
             args += ["--rig", rig]
+            if bone_map and bone_map != "auto":
+                args += ["--map", bone_map]
         if z_up:
             args.append("--z-up")
-        self._run_cli(args)
-        return [path]
+        _, err = self._run_cli(args)
+        # `umf export` names every file it wrote (several BVH files for several people).
+        written = [line[len("wrote "):] for line in err.splitlines() if line.startswith("wrote ")]
+        return written or [path]
 
     def unknown_words(self, scene):
         return list(scene.unknown_words)

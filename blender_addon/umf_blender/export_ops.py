@@ -17,14 +17,18 @@ def export_last(context, path, rig_object=None, bone_map="auto"):
     eng = jobs.get_engine(preferences.get(context))
     scene = engine.scene_from_json_text(eng, retarget_ops.last_scene_json(context))
     rig = retarget_ops.armature_rig_json(rig_object) if rig_object is not None else None
-    if rig is not None and eng.module is None:
-        import json  # noqa: PLC0415
-        import tempfile  # noqa: PLC0415
-        handle, rig_path = tempfile.mkstemp(suffix=".json", prefix="umf-rig-")
+    if rig is None or eng.module is not None:
+        return eng.export(scene, path, rig=rig, bone_map=bone_map)
+    # The command line reads the rig from a file: a temporary one, removed afterwards.
+    import json  # noqa: PLC0415
+    import tempfile  # noqa: PLC0415
+    handle, rig_path = tempfile.mkstemp(suffix=".json", prefix="umf-rig-")
+    try:
         with os.fdopen(handle, "w") as f:
             json.dump(rig, f)
-        rig = rig_path
-    return eng.export(scene, path, rig=rig, bone_map=bone_map)
+        return eng.export(scene, path, rig=rig_path, bone_map=bone_map)
+    finally:
+        os.remove(rig_path)
 
 
 class UMF_OT_export(bpy.types.Operator):

@@ -8,11 +8,15 @@ Checks: a 2-agent generation exports to .fbx, .glb and .bvh (one per agent);
 each file imported into an empty scene (FBX, glTF, BVH importers) has one
 armature per agent whose bone heads at every 4th frame are within 1 cm of the
 rig_animations FK (the motion the add-on keyed); exporting before anything
-was generated or into a missing folder is a report.
+was generated or into a missing folder is a report. Through the command-line
+backend as well: the BVH export returns one file per agent, and the panel's
+bone map reaches the exporter (the Mixamo map on Blender's metarig is the
+core's error, the Rigify map writes the file).
 """
 import os
 import sys
 
+import addon_utils
 import bpy
 
 sys.dont_write_bytecode = True  # keep the source tree free of __pycache__
@@ -45,6 +49,33 @@ def check_import(label, importer, path, expected, fps, name_of):
     return arms, worst
 
 
+def check_subprocess_backend(scene, out_dir):
+    from umf_blender import export_ops, jobs, preferences  # noqa: PLC0415
+    preferences.DefaultPreferences.backend = "SUBPROCESS"
+    jobs.forget_engines()
+    try:
+        written = export_ops.export_last(bpy.context, os.path.join(out_dir, "cli.bvh"))
+        expected = [os.path.join(out_dir, f"cli_agent_{i}.bvh") for i in (1, 2)]
+        assert sorted(written) == expected, written
+        assert all(os.path.isfile(p) for p in expected)
+
+        addon_utils.enable("rigify", default_set=True, handle_error=None)
+        bpy.ops.object.armature_human_metarig_add()
+        scene.umf.target_rig = bpy.context.active_object
+        scene.umf.bone_map = "mixamo"
+        print("report:", util.expect_report(bpy.ops.umf.export, "does not have", use_target_rig=True,
+                                            filepath=os.path.join(out_dir, "cli_mixamo.fbx"), format="FBX"))
+        assert not os.path.exists(os.path.join(out_dir, "cli_mixamo.fbx"))
+        scene.umf.bone_map = "rigify"
+        path = os.path.join(out_dir, "cli_metarig.fbx")
+        assert bpy.ops.umf.export(filepath=path, format="FBX", use_target_rig=True) == {"FINISHED"}
+        assert os.path.getsize(path) > 0
+        print("subprocess backend: BVH per agent, the bone map honoured")
+    finally:
+        preferences.DefaultPreferences.backend = "AUTO"
+        jobs.forget_engines()
+
+
 def main():
     addon_root, out_dir = util.script_args()[:2]
     util.ensure_dir(out_dir)
@@ -65,6 +96,7 @@ def main():
         files[fmt] = path
     bvh_files = [os.path.join(out_dir, f"scene_agent_{i}.bvh") for i in (1, 2)]
     assert all(os.path.isfile(p) for p in [files["FBX"], files["GLTF"], *bvh_files])
+    check_subprocess_backend(scene, out_dir)
 
     core_scene = umf.Scene.from_json(bpy.data.collections[scene.umf.last_collection]["umf_scene_json"])
     fps = core_scene.fps

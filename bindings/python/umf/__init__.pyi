@@ -39,14 +39,23 @@ class Scene:
                  rotations_6d: Optional[npt.ArrayLike] = None, prompt: str = "", seed: int = 0,
                  agent_names: Optional[Sequence[str]] = None) -> None:
         """A scene from arrays: positions [A, T, 22, 3], contacts [A, T, 4], rotations_6d [A, T, 22, 6]."""
-    fps: float
-    prompt: str
-    seed: int
-    model: str
-    unknown_words: List[str]
-    num_agents: int
-    num_frames: int
-    agent_names: List[str]
+    # Read-only, as every attribute of a Scene: a scene is changed by making a new one.
+    @property
+    def fps(self) -> float: ...
+    @property
+    def prompt(self) -> str: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def model(self) -> str: ...
+    @property
+    def unknown_words(self) -> List[str]: ...
+    @property
+    def num_agents(self) -> int: ...
+    @property
+    def num_frames(self) -> int: ...
+    @property
+    def agent_names(self) -> List[str]: ...
     @property
     def positions(self) -> npt.NDArray[np.float32]:
         """Joint positions, float32 [agents, frames, 22, 3] (a copy)."""
@@ -56,8 +65,10 @@ class Scene:
     @property
     def rotations_6d(self) -> Optional[npt.NDArray[np.float32]]:
         """Predicted local joint rotations in 6D form, float32 [agents, frames, 22, 6], or None."""
-    joint_names: List[str]
-    parents: List[int]
+    @property
+    def joint_names(self) -> List[str]: ...
+    @property
+    def parents(self) -> List[int]: ...
     def to_json(self) -> str:
         """The scene file's JSON text (deterministic)."""
     @staticmethod
@@ -69,7 +80,8 @@ class Generator:
     """A loaded model. One generate() runs at a time per Generator (calls from other threads wait)."""
     def __init__(self, model_path: Optional[str] = None) -> None:
         """Loads the model file (None: default_model_path()); raises DataError for a missing or bad file."""
-    model_path: str
+    @property
+    def model_path(self) -> str: ...
     def info(self) -> Dict[str, Any]:
         """name, path, fps, min_seconds, max_seconds, max_agents, parameters, description."""
     def unknown_words(self, prompt: str) -> List[str]:
@@ -109,7 +121,7 @@ def read_rig(path: str) -> Dict[str, Any]:
     """A rig file (.bvh, .fbx, .gltf, .glb, .dae, .json) as rig JSON."""
 def validate_rig_json(rig: Dict[str, Any]) -> Dict[str, Any]:
     """Checks a rig JSON dict and returns it normalised (parents first); raises DataError."""
-def detect_bone_map(rig: RigLike) -> Tuple[str, Dict[str, str]]:
+def detect_bone_map(rig: Union[str, PathLike, Dict[str, Any]]) -> Tuple[str, Dict[str, str]]:
     """(preset name or "topology", {smpl joint: rig bone})."""
 def bone_map_presets() -> List[str]: ...
 def default_model_path() -> str: ...

@@ -208,6 +208,8 @@ void bind_rig(py::module_& m) {
   m.def("validate_rig_json", [](const py::dict& rig) { return from_json(rig_to_json(rig_from_json(to_json(rig), "rig JSON"))); },
         "Checks a rig JSON dict and returns it normalised (parents first); raises DataError.", py::arg("rig"));
   m.def("detect_bone_map", [](const py::object& rig) {
+          // Unlike rig_animations, there is no SMPL skeleton to fall back on.
+          if (rig.is_none()) throw InvalidArgument("detect_bone_map needs a rig: a file path or a rig JSON dict");
           RigArgument r = parse_rig(rig);
           Rig loaded = r.given ? *r.given : read_rig(r.path);
           std::string preset;

@@ -63,7 +63,7 @@ def check_subprocess_backend(scene, out_dir):
         bpy.ops.object.armature_human_metarig_add()
         scene.umf.target_rig = bpy.context.active_object
         scene.umf.bone_map = "mixamo"
-        print("report:", util.expect_report(bpy.ops.umf.export, "does not have", use_target_rig=True,
+        print("report:", util.expect_report(bpy.ops.umf.export, "unmapped", use_target_rig=True,
                                             filepath=os.path.join(out_dir, "cli_mixamo.fbx"), format="FBX"))
         assert not os.path.exists(os.path.join(out_dir, "cli_mixamo.fbx"))
         scene.umf.bone_map = "rigify"

@@ -296,6 +296,8 @@ def test_rig_as_dict_and_file(scene, tmp_path):
     from_file = umf.rig_animations(source, rig=str(path), bone_map="smpl", lock_feet=False)[0]
     assert np.linalg.norm(fk(from_file) - fk(smpl), axis=-1).max() < 0.02
     assert umf.detect_bone_map(plain)[1]["left_knee"] == "left_knee"
+    with pytest.raises(umf.InvalidArgument, match="needs a rig"):
+        umf.detect_bone_map(None)
     written = umf.export_scene(source, tmp_path / "on_rig.fbx", rig=rig, bone_map=bone_map)
     assert os.path.getsize(written[0]) > 1000
     with pytest.raises(umf.DataError):

@@ -239,8 +239,7 @@ class Engine:
             args.append("--z-up")
         _, err = self._run_cli(args)
         # `umf export` names every file it wrote (several BVH files for several people).
-        written = [line[len("wrote "):] for line in err.splitlines() if line.startswith("wrote ")]
-        return written or [path]
+        return [line[len("wrote "):] for line in err.splitlines() if line.startswith("wrote ")]
 
     def unknown_words(self, scene):
         return list(scene.unknown_words)

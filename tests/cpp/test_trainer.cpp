@@ -208,22 +208,46 @@ TEST(GroupContextSize, FollowsTheContextsGenerationGivesEachScene) {
   std::mt19937_64 rng(5);
   const int draws = 40000;
   std::map<int64_t, int> counts;
-  for (int i = 0; i < draws; ++i) ++counts[draw_group_context_size({3, 10}, 9, false, rng)];
+  for (int i = 0; i < draws; ++i) ++counts[draw_group_context_size({3, 10}, 1, 9, false, rng)];
   ASSERT_EQ(counts.size(), 9u);
   for (int64_t a = 1; a <= 2; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 0.25 + 0.5 / 9, 0.01) << a;
   for (int64_t a = 3; a <= 9; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 0.5 / 9, 0.01) << a;
   // Never more earlier people than the model holds.
-  for (int i = 0; i < 200; ++i) EXPECT_LE(draw_group_context_size({10}, 4, false, rng), 4);
-  EXPECT_THROW(draw_group_context_size({}, 9, false, rng), InvalidArgument);
-  EXPECT_THROW(draw_group_context_size({2}, 9, false, rng), InvalidArgument);
+  for (int i = 0; i < 200; ++i) EXPECT_LE(draw_group_context_size({10}, 1, 4, false, rng), 4);
+  EXPECT_THROW(draw_group_context_size({}, 1, 9, false, rng), InvalidArgument);
+  EXPECT_THROW(draw_group_context_size({2}, 1, 9, false, rng), InvalidArgument);
 
   // Uniform: each of 1 .. 9 alike, however few scenes of 10 there are.
   counts.clear();
-  for (int i = 0; i < draws; ++i) ++counts[draw_group_context_size({3, 3, 3, 4, 10}, 9, true, rng)];
+  for (int i = 0; i < draws; ++i) ++counts[draw_group_context_size({3, 3, 3, 4, 10}, 1, 9, true, rng)];
   ASSERT_EQ(counts.size(), 9u);
   for (int64_t a = 1; a <= 9; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 1.0 / 9, 0.01) << a;
-  for (int i = 0; i < 200; ++i) EXPECT_LE(draw_group_context_size({3, 10}, 4, true, rng), 4);
-  EXPECT_THROW(draw_group_context_size({3, 2}, 9, true, rng), InvalidArgument);
+  for (int i = 0; i < 200; ++i) EXPECT_LE(draw_group_context_size({3, 10}, 1, 4, true, rng), 4);
+  EXPECT_THROW(draw_group_context_size({3, 2}, 1, 9, true, rng), InvalidArgument);
+}
+
+// With a least context of 2 a scene of 3 gives only its third person, and no
+// group batch is a context of one; scenes too small for the least are skipped.
+TEST(GroupContextSize, KeepsToTheLeastContext) {
+  std::mt19937_64 rng(6);
+  const int draws = 40000;
+  std::map<int64_t, int> counts;
+  for (int i = 0; i < draws; ++i) ++counts[draw_group_context_size({3, 10}, 2, 9, false, rng)];
+  ASSERT_EQ(counts.size(), 8u);
+  EXPECT_EQ(counts.count(1), 0u);
+  EXPECT_NEAR(counts[2] / static_cast<double>(draws), 0.5 + 0.5 / 8, 0.01);
+  for (int64_t a = 3; a <= 9; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 0.5 / 8, 0.01) << a;
+  counts.clear();
+  for (int i = 0; i < draws; ++i) ++counts[draw_group_context_size({3, 3, 3, 4, 10}, 2, 9, true, rng)];
+  ASSERT_EQ(counts.size(), 8u);
+  for (int64_t a = 2; a <= 9; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 1.0 / 8, 0.01) << a;
+  counts.clear();
+  for (int i = 0; i < draws; ++i) ++counts[draw_group_context_size({3, 4, 10}, 5, 9, false, rng)];
+  ASSERT_EQ(counts.size(), 5u);
+  for (int64_t a = 5; a <= 9; ++a) EXPECT_NEAR(counts[a] / static_cast<double>(draws), 1.0 / 5, 0.01) << a;
+  EXPECT_THROW(draw_group_context_size({3, 10}, 0, 9, false, rng), InvalidArgument);
+  EXPECT_THROW(draw_group_context_size({3, 10}, 10, 9, false, rng), InvalidArgument);
+  EXPECT_THROW(draw_group_context_size({3, 4}, 4, 9, true, rng), InvalidArgument);
 }
 
 // Group scenes for S-Flow reach S-Flow alone. Trained with them or without, the VAE,
@@ -283,6 +307,18 @@ TEST_F(TrainerTest, GroupScenesTrainSFlowOnSeveralEarlierPeopleAndNothingElse) {
   auto x = load_model(model_path("groups-all")).model->named_parameters();
   auto y = load_model(model_path("groups-resumed")).model->named_parameters();
   for (const auto& p : x) EXPECT_TRUE(torch::equal(p.value(), *y.find(p.key()))) << p.key();
+
+  // With a least context of 2, no group batch gives S-Flow one person alone.
+  TrainOptions least = all;
+  least.work_dir = (root / "groups-least2" / "work").string();
+  least.out = model_path("groups-least2");
+  least.sflow_group_min_context = 2;
+  ASSERT_TRUE(train_model(least).finished);
+  auto least_groups = int_column_of(root / "groups-least2" / "work" / "loss_sflow.csv", "context_agents");
+  ASSERT_EQ(least_groups.size(), 6u);
+  EXPECT_TRUE(std::all_of(least_groups.begin(), least_groups.end(), [](int a) { return a >= 2 && a <= 9; }));
+  EXPECT_EQ(load_model(model_path("groups-least2")).metadata.training.at("sflow").at("group_min_context").get<int>(),
+            2);
 }
 
 // With a VAE group share, windows come from the people of the group scenes
@@ -465,6 +501,8 @@ TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {
       {"VAE group share -0.1", [](TrainOptions& b) { b.vae_group_share = -0.1; }},
       {"P-Flow group share 2", [](TrainOptions& b) { b.pflow_group_share = 2.0; }},
       {"uniform context share -1", [](TrainOptions& b) { b.sflow_uniform_context = -1.0; }},
+      {"least group context 0", [](TrainOptions& b) { b.sflow_group_min_context = 0; }},
+      {"least group context beyond the scenes", [](TrainOptions& b) { b.sflow_group_min_context = 99; }},
       {"precision fp16", [](TrainOptions& b) { b.precision = "fp16"; }},
   };
   for (const auto& [what, spoil] : refused) {

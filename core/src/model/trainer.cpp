@@ -532,14 +532,21 @@ void keep_training_buffers_on_the_heap() {
 
 }  // namespace
 
-int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t most_context, bool uniform,
-                                std::mt19937_64& rng) {
+int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t least_context, int64_t most_context,
+                                bool uniform, std::mt19937_64& rng) {
   if (sizes.empty() || most_context < 1) throw InvalidArgument("group batches need a scene of 3 people or more");
   if (*std::min_element(sizes.begin(), sizes.end()) < 3)
     throw InvalidArgument("a group scene for S-Flow has 3 people or more");
-  const int64_t n = uniform ? *std::max_element(sizes.begin(), sizes.end())
-                            : sizes[std::uniform_int_distribution<size_t>(0, sizes.size() - 1)(rng)];
-  return std::uniform_int_distribution<int64_t>(1, std::min(n - 1, most_context))(rng);
+  if (least_context < 1) throw InvalidArgument("a group batch's context holds 1 person or more");
+  std::vector<int64_t> large_enough;  // scenes with a person after least_context others
+  for (int64_t n : sizes)
+    if (n - 1 >= least_context) large_enough.push_back(n);
+  if (large_enough.empty() || least_context > most_context)
+    throw InvalidArgument("no group scene has more than " + std::to_string(least_context) +
+                          " people within the model's agents, for a context of " + std::to_string(least_context));
+  const int64_t n = uniform ? *std::max_element(large_enough.begin(), large_enough.end())
+                            : large_enough[std::uniform_int_distribution<size_t>(0, large_enough.size() - 1)(rng)];
+  return std::uniform_int_distribution<int64_t>(least_context, std::min(n - 1, most_context))(rng);
 }
 
 TrainSummary train_model(const TrainOptions& o) {
@@ -562,6 +569,8 @@ TrainSummary train_model(const TrainOptions& o) {
                                     std::pair{o.pflow_group_share, "P-Flow group share"},
                                     std::pair{o.sflow_uniform_context, "S-Flow uniform context share"}})
     if (!(share >= 0.0 && share <= 1.0)) throw InvalidArgument(std::string("the ") + what + " must be in [0, 1]");
+  if (o.sflow_group_min_context < 1)
+    throw InvalidArgument("the S-Flow group batches' fewest context people must be 1 or more");
   if (o.precision != "fp32" && o.precision != "bf16")
     throw InvalidArgument("unknown precision '" + o.precision + "' (expected fp32 or bf16)");
   if (o.threads > 0) torch::set_num_threads(o.threads);
@@ -598,6 +607,16 @@ TrainSummary train_model(const TrainOptions& o) {
   // Read from the run's record, so that --resume keeps it without the flag.
   const bool bf16 = state.metadata.training.value("precision", std::string("fp32")) == "bf16";
   const UmfConfig& config = state.metadata.config;
+  if (sflow_reads_groups(o) && !corpus.group_people.empty()) {
+    // Refused before any stage trains, not at the first group batch.
+    size_t largest = 0;
+    for (const auto& g : corpus.group_people) largest = std::max(largest, g.size());
+    const int64_t most_context = std::min<int64_t>(static_cast<int64_t>(largest) - 1, config.max_agents);
+    if (o.sflow_group_min_context > most_context)
+      throw InvalidArgument("--sflow-group-min-context " + std::to_string(o.sflow_group_min_context) +
+                            ": the largest group scene gives at most " + std::to_string(most_context) +
+                            " earlier people");
+  }
   torch::manual_seed(o.seed);  // the initial weights come from the seed too
   UmfModel model(config);
   model->train();
@@ -765,7 +784,7 @@ TrainSummary train_model(const TrainOptions& o) {
         // batch, each scene's first A people as context and the next as target.
         // No extra draw without a uniform share: such runs stay what they were.
         const bool uniform = o.sflow_uniform_context > 0.0 && std::bernoulli_distribution(o.sflow_uniform_context)(rng);
-        const int64_t A = draw_group_context_size(group_sizes, most_context, uniform, rng);
+        const int64_t A = draw_group_context_size(group_sizes, o.sflow_group_min_context, most_context, uniform, rng);
         std::vector<int> eligible;
         for (size_t g = 0; g < group_latents.size(); ++g)
           if (group_latents[g].size(0) > A) eligible.push_back(static_cast<int>(g));
@@ -843,6 +862,7 @@ TrainSummary train_model(const TrainOptions& o) {
     if (stage == "sflow") {
       state.metadata.training[stage]["group_share"] = o.sflow_group_share;
       state.metadata.training[stage]["uniform_context"] = o.sflow_uniform_context;
+      state.metadata.training[stage]["group_min_context"] = o.sflow_group_min_context;
     }
     summary.steps_done.emplace_back(stage, total);
     summary.final_losses.emplace_back(stage, last_loss);

@@ -75,6 +75,11 @@ struct TrainOptions {
   // (draw_group_context_size). At 1 the large contexts spread groups out but
   // the demo's third person lost its wave (docs/RESULTS.md, v11).
   double sflow_uniform_context = 0.0;
+  // Fewest earlier people a group batch gives S-Flow as its context. With 2,
+  // a context of one person is left to the pairs alone: S-Flow sees no group
+  // token there, so such group batches read as pairs with a group's caption
+  // (docs/RESULTS.md, v11).
+  int sflow_group_min_context = 1;
   // Share of VAE training windows taken from the people of those group
   // scenes. Pairs alone never place anyone more than about 2 m from the
   // first person, so without them a VAE decodes a group's further people
@@ -111,11 +116,12 @@ TrainSummary train_model(const TrainOptions& options);
 // people contexts of 1 .. n-1 people, one each (the second person's context
 // is the first alone), so the size is drawn from a scene picked at random
 // among `sizes` (people per scene, each 3 or more), uniform in
-// 1 .. min(n - 1, most_context): small contexts, which every group needs,
-// come most often. With `uniform`, every size from 1 to the largest scene's
-// n - 1 (at most most_context) comes alike, so that the few large scenes
-// train the large contexts as often as the small ones.
-int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t most_context, bool uniform,
-                                std::mt19937_64& rng);
+// least_context .. min(n - 1, most_context): small contexts, which every
+// group needs, come most often. With `uniform`, every size from least_context
+// to the largest scene's n - 1 (at most most_context) comes alike, so that
+// the few large scenes train the large contexts as often as the small ones.
+// Scenes too small for least_context are not drawn.
+int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t least_context, int64_t most_context,
+                                bool uniform, std::mt19937_64& rng);
 
 }  // namespace umf

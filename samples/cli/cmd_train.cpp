@@ -129,7 +129,7 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--sflow-group-min-context", t.sflow_group_min_context,
                   "Fewest earlier people an S-Flow group batch gives as context; 2 leaves a context of one person "
                   "to the pairs alone")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str();
   cmd->add_option("--pflow-group-share", t.pflow_group_share,
                   "Share of P-Flow training rows taken from the first person of the corpus's group scenes, with the "
                   "scene's caption, so that P-Flow reads a group prompt's later clauses as someone else's; 0 trains "

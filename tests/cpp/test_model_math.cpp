@@ -51,6 +51,8 @@ TEST(ModelConfig, FilesWithoutFlowTextTokensKeepEveryTextToken) {
   EXPECT_TRUE(with_token.get<UmfConfig>().sflow_group_token);
   j.erase("sflow_group_token");
   EXPECT_FALSE(j.get<UmfConfig>().sflow_group_token);
+  j.erase("sflow_group_token_scene");
+  EXPECT_FALSE(j.get<UmfConfig>().sflow_group_token_scene);
   // Any other missing field is still an error.
   j.erase("flow_width");
   EXPECT_THROW(j.get<UmfConfig>(), nlohmann::json::exception);
@@ -62,6 +64,11 @@ TEST(ModelConfig, RejectsInconsistentSizesAndMissingFields) {
   EXPECT_NO_THROW(c.validate());
   c.sflow_share_pflow = true;  // the shared transformer has P-Flow's tokens only
   EXPECT_THROW(c.validate(), InvalidArgument);
+  c = UmfConfig{};
+  c.sflow_group_token_scene = true;  // marks scenes with a token that does not exist
+  EXPECT_THROW(c.validate(), InvalidArgument);
+  c.sflow_group_token = true;
+  EXPECT_NO_THROW(c.validate());
   c = UmfConfig{};
   c.latent_tokens = 12;
   EXPECT_THROW(c.validate(), InvalidArgument);

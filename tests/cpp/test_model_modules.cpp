@@ -392,6 +392,14 @@ TEST_F(FlowTest, GroupTokenReachesGroupContextsOnly) {
   auto ds = torch::ones({2}, torch::kLong);
   EXPECT_TRUE(torch::equal(sflow->context_tokens(ds, 1), ds));
   EXPECT_TRUE(torch::equal(sflow->context_tokens(ds, 3), torch::full({2}, c.num_datasets, torch::kLong)));
+  // A group's second person has a context of one: the pair token, unless the token marks the whole scene.
+  EXPECT_TRUE(torch::equal(sflow->context_tokens(ds, 1, /*group_scene=*/true), ds));
+  auto by_scene = c;
+  by_scene.sflow_group_token_scene = true;
+  SFlow scene_sflow(by_scene);
+  EXPECT_TRUE(torch::equal(scene_sflow->context_tokens(ds, 1), ds));
+  EXPECT_TRUE(torch::equal(scene_sflow->context_tokens(ds, 1, true), torch::full({2}, c.num_datasets, torch::kLong)));
+  EXPECT_TRUE(torch::equal(scene_sflow->context_tokens(ds, 3), torch::full({2}, c.num_datasets, torch::kLong)));
   auto vocab = Vocabulary::build({"people stand together"});
   {  // Sampling, without gradients.
     // A trained-looking output layer, so that the velocity depends on the tokens.
@@ -418,6 +426,17 @@ TEST_F(FlowTest, GroupTokenReachesGroupContextsOnly) {
   EXPECT_EQ(g[c.num_datasets].abs().sum().item<double>(), 0.0);
   sflow->training_loss(text, ids, group, torch::randn({2, 4, 4}), ds).total.backward();
   EXPECT_GT(sflow->denoiser->dataset_embed->weight.grad()[c.num_datasets].abs().sum().item<double>(), 0.0);
+  // Marked by scene, a group's second person reaches it too; a pair still does not.
+  {
+    torch::NoGradGuard no_grad;  // a zero output layer would pass no gradient back to any token
+    scene_sflow->denoiser->out->weight.normal_(0.0, 0.5);
+  }
+  scene_sflow->train();
+  scene_sflow->training_loss(text, ids, pair, torch::randn({2, 4, 4}), ds).total.backward();
+  EXPECT_EQ(scene_sflow->denoiser->dataset_embed->weight.grad()[c.num_datasets].abs().sum().item<double>(), 0.0);
+  scene_sflow->training_loss(text, ids, pair, torch::randn({2, 4, 4}), ds, c10::nullopt, /*group_scene=*/true)
+      .total.backward();
+  EXPECT_GT(scene_sflow->denoiser->dataset_embed->weight.grad()[c.num_datasets].abs().sum().item<double>(), 0.0);
 }
 
 // The start noise draws where a group's next person begins; a pair's second

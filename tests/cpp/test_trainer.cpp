@@ -319,6 +319,33 @@ TEST_F(TrainerTest, GroupScenesTrainSFlowOnSeveralEarlierPeopleAndNothingElse) {
   EXPECT_TRUE(std::all_of(least_groups.begin(), least_groups.end(), [](int a) { return a >= 2 && a <= 9; }));
   EXPECT_EQ(load_model(model_path("groups-least2")).metadata.training.at("sflow").at("group_min_context").get<int>(),
             2);
+
+  // With the group token marking whole scenes, a group's second person is no
+  // longer a pair's: asked for three people, the second differs from the
+  // second of two (same seed), where without it the two are the same but for rounding.
+  TrainOptions by_scene = all;
+  by_scene.work_dir = (root / "groups-by-scene" / "work").string();
+  by_scene.out = model_path("groups-by-scene");
+  by_scene.config.sflow_group_token = by_scene.config.sflow_group_token_scene = true;
+  ASSERT_TRUE(train_model(by_scene).finished);
+  auto second_person = [](const std::string& model, int agents) {
+    GenerateParams p = short_walk(agents, 1.0f, 3);
+    p.keep_apart = false;
+    p.solve_skeleton = false;
+    return Generator::load(model)->generate(p).agents[1].joints.frames;
+  };
+  auto largest_change = [&](const std::string& model) {
+    auto three = second_person(model, 3), two = second_person(model, 2);
+    float most = 0.0f;
+    for (size_t t = 0; t < two.size(); ++t)
+      for (size_t j = 0; j < two[t].size(); ++j) most = std::max(most, glm::length(three[t][j] - two[t][j]));
+    return most;
+  };
+  const float plain = largest_change(model_path("groups-all")), scene = largest_change(model_path("groups-by-scene"));
+  // Without the flag only the rounding of a larger decode batch differs (3.6e-7 m measured); with it, 1.2e-4 m.
+  EXPECT_LT(plain, 1e-5f);
+  EXPECT_GT(scene, 1e-5f);
+  EXPECT_GT(scene, 10.0f * plain);
 }
 
 // With a VAE group share, windows come from the people of the group scenes

@@ -130,7 +130,7 @@ class ModelGenerator : public Generator {
     so.steps = {p.sflow_steps};
     for (int i = 1; i < p.agents; ++i) {
       auto prev = torch::stack(generated, 1);  // [B, i, p, r]
-      generated.push_back(m_.model->sflow->sample(prev, cond_pair, dataset, so));
+      generated.push_back(m_.model->sflow->sample(prev, cond_pair, dataset, so, p.agents >= 3));
     }
 
     stage = "decode";

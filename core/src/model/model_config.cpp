@@ -15,7 +15,7 @@ namespace umf {
   X(sflow_layers) X(flow_heads) X(flow_ff) X(flow_dropout) X(num_datasets)                \
   X(adapter_width) X(adapter_layers) X(adapter_heads) X(max_agents) X(pyramid_stages)     \
   X(gamma) X(text_dropout) X(lambda_recon) X(sflow_context_recon) X(sflow_use_adapter)    \
-  X(sflow_share_pflow) X(sflow_group_token) X(sflow_group_start_noise) X(flow_text_tokens) X(pflow_steps) X(sflow_steps) X(guidance)
+  X(sflow_share_pflow) X(sflow_group_token) X(sflow_group_token_scene) X(sflow_group_start_noise) X(flow_text_tokens) X(pflow_steps) X(sflow_steps) X(guidance)
 
 void to_json(nlohmann::json& j, const UmfConfig& c) {
   j = nlohmann::json::object();
@@ -33,6 +33,7 @@ void from_json(const nlohmann::json& j, UmfConfig& c) {
   // Files written before sflow_group_token existed had one S-Flow token for every context.
   if (filled.is_object() && !filled.contains("sflow_group_token")) filled["sflow_group_token"] = false;
   if (filled.is_object() && !filled.contains("sflow_group_start_noise")) filled["sflow_group_start_noise"] = 0.0;
+  if (filled.is_object() && !filled.contains("sflow_group_token_scene")) filled["sflow_group_token_scene"] = false;
 #define UMF_READ(f) filled.at(#f).get_to(c.f);
   UMF_CONFIG_FIELDS(UMF_READ)
 #undef UMF_READ
@@ -68,6 +69,7 @@ void UmfConfig::validate() const {
   require(num_datasets >= 1 && max_agents >= 2, "num_datasets >= 1 and max_agents >= 2");
   require(!(sflow_group_token && sflow_share_pflow),
           "sflow_group_token needs S-Flow's own transformer (sflow_share_pflow is set)");
+  require(!sflow_group_token_scene || sflow_group_token, "sflow_group_token_scene needs sflow_group_token");
   require(sflow_group_start_noise >= 0.0 && std::isfinite(sflow_group_start_noise),
           "sflow_group_start_noise must be 0 or more");
   require(pyramid_stages >= 1, "pyramid_stages must be at least 1");

@@ -48,8 +48,9 @@ torch::Tensor SFlowImpl::context(const torch::Tensor& prev) {
   return adapter ? adapter->forward(prev) : prev.select(1, prev.size(1) - 1);
 }
 
-torch::Tensor SFlowImpl::context_tokens(const torch::Tensor& dataset, int64_t context_agents) const {
-  if (!config.sflow_group_token || context_agents < 2) return dataset;
+torch::Tensor SFlowImpl::context_tokens(const torch::Tensor& dataset, int64_t context_agents, bool group_scene) const {
+  const bool group = context_agents >= 2 || (config.sflow_group_token_scene && group_scene);
+  if (!config.sflow_group_token || !group) return dataset;
   return torch::full_like(dataset, config.num_datasets);
 }
 
@@ -64,12 +65,12 @@ torch::Tensor SFlowImpl::reaction_start(const torch::Tensor& C, int64_t context_
 
 SFlowLoss SFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, const torch::Tensor& prev,
                                    const torch::Tensor& target, const torch::Tensor& dataset,
-                                   c10::optional<at::Generator> gen) {
+                                   c10::optional<at::Generator> gen, bool group_scene) {
   // prev: [B, A, p, r], target W: [B, p, r]; one t per sample shared by both paths.
   const int64_t B = target.size(0);
   auto cond = text->drop(text->forward(ids), config.text_dropout, gen);
   auto C = context(prev);
-  const auto tokens = context_tokens(dataset, prev.size(1));
+  const auto tokens = context_tokens(dataset, prev.size(1), group_scene);
   auto t = torch::rand({B}, gen, target.options());
   auto tb = t.view({B, 1, 1});
   const auto start = reaction_start(C, prev.size(1), gen);
@@ -92,11 +93,11 @@ SFlowLoss SFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, 
 }
 
 torch::Tensor SFlowImpl::sample(const torch::Tensor& prev, const TextCondition& cond_pair,
-                                const torch::Tensor& dataset, const FlowSampleOptions& o) {
+                                const torch::Tensor& dataset, const FlowSampleOptions& o, bool group_scene) {
   // prev: [B, A, p, r] -> W: [B, p, r]
   if (o.steps.size() != 1) throw InvalidArgument("S-Flow: one step budget (T_S) expected");
   auto C = context(prev);
-  const auto tokens = context_tokens(dataset, prev.size(1));
+  const auto tokens = context_tokens(dataset, prev.size(1), group_scene);
   VelocityField field = [&](const torch::Tensor& x, double t) {
     if (o.after_evaluation) o.after_evaluation();
     return denoiser_velocity(denoiser, x, t, tokens, cond_pair, o.guidance, level);

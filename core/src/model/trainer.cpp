@@ -800,7 +800,7 @@ TrainSummary train_model(const TrainOptions& o) {
         auto ids = caption_ids(corpus.group_captions, state.metadata.vocabulary, scenes, config.text_max_len, rng);
         auto dataset = torch::ones({o.flow_batch}, torch::kLong);
         auto l = model->sflow->training_loss(model->text, ids, torch::stack(prev_rows), torch::stack(target_rows),
-                                             dataset, gen);
+                                             dataset, gen, /*group_scene=*/true);
         loss = l.total;
         values = {l.total.item<double>(), l.transformation.item<double>(), l.reconstruction.item<double>(),
                   static_cast<double>(A)};

@@ -78,6 +78,12 @@ struct UmfConfig {
   // group scenes does not pull a pair's second person along (false in files
   // written before this field existed).
   bool sflow_group_token = false;
+  // true (with sflow_group_token): the group token also marks a group
+  // scene's second person, whose context is one person, as it marks every
+  // later one; pairs alone see the pair token. Generation knows a scene of
+  // three or more from the number of people asked for (false in files
+  // written before this field existed).
+  bool sflow_group_token_scene = false;
   // Standard deviation of noise added to S-Flow's start C for contexts of two
   // or more people (training and sampling alike), so that the draw picks
   // which side of the group the next person takes (0: start at C itself).

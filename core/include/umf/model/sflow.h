@@ -49,8 +49,10 @@ struct SFlowImpl : torch::nn::Module {
 
   // The data-set tokens S-Flow sees for a context of `context_agents` people:
   // `dataset` itself, or the group token (num_datasets) from two people on
-  // when config.sflow_group_token is set.
-  torch::Tensor context_tokens(const torch::Tensor& dataset, int64_t context_agents) const;
+  // when config.sflow_group_token is set, and with
+  // config.sflow_group_token_scene for any person of a `group_scene` (one
+  // of three or more people).
+  torch::Tensor context_tokens(const torch::Tensor& dataset, int64_t context_agents, bool group_scene = false) const;
 
   // Where the reaction path starts: C itself, or from two earlier people on
   // C plus noise of standard deviation config.sflow_group_start_noise.
@@ -60,11 +62,11 @@ struct SFlowImpl : torch::nn::Module {
   // ids: [B, L]; prev: [B, A, p, r] earlier agents; target: [B, p, r] the reaction W.
   SFlowLoss training_loss(TextEncoder& text, const torch::Tensor& ids, const torch::Tensor& prev,
                           const torch::Tensor& target, const torch::Tensor& dataset,
-                          c10::optional<at::Generator> gen = c10::nullopt);
+                          c10::optional<at::Generator> gen = c10::nullopt, bool group_scene = false);
 
   // C -> W with options.steps = {T_S}; cond_pair as for PFlow::sample.
   torch::Tensor sample(const torch::Tensor& prev, const TextCondition& cond_pair, const torch::Tensor& dataset,
-                       const FlowSampleOptions& options);
+                       const FlowSampleOptions& options, bool group_scene = false);
 
   UmfConfig config;
   int level;  // resolution level of the denoiser that holds full-resolution latents

@@ -15,7 +15,8 @@ namespace umf {
   X(sflow_layers) X(flow_heads) X(flow_ff) X(flow_dropout) X(num_datasets)                \
   X(adapter_width) X(adapter_layers) X(adapter_heads) X(max_agents) X(pyramid_stages)     \
   X(gamma) X(text_dropout) X(lambda_recon) X(sflow_context_recon) X(sflow_use_adapter)    \
-  X(sflow_share_pflow) X(sflow_group_token) X(sflow_group_token_scene) X(sflow_group_start_noise) X(flow_text_tokens) X(pflow_steps) X(sflow_steps) X(guidance)
+  X(sflow_share_pflow) X(sflow_group_token) X(sflow_group_token_scene) X(sflow_group_start_noise) \
+  X(flow_text_tokens) X(pflow_steps) X(sflow_steps) X(guidance)
 
 void to_json(nlohmann::json& j, const UmfConfig& c) {
   j = nlohmann::json::object();

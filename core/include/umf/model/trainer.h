@@ -76,9 +76,8 @@ struct TrainOptions {
   // the demo's third person lost its wave (docs/RESULTS.md, v11).
   double sflow_uniform_context = 0.0;
   // Fewest earlier people a group batch gives S-Flow as its context. With 2,
-  // a context of one person is left to the pairs alone: S-Flow sees no group
-  // token there, so such group batches read as pairs with a group's caption
-  // (docs/RESULTS.md, v11).
+  // a context of one person is left to the pairs alone: pairs improve, but a
+  // group's second person then stands as close as a pair's (docs/RESULTS.md, v11).
   int sflow_group_min_context = 1;
   // Share of VAE training windows taken from the people of those group
   // scenes. Pairs alone never place anyone more than about 2 m from the

@@ -521,6 +521,7 @@ TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {
   bad.data = {(root / "nowhere").string()};
   EXPECT_THROW(train_model(bad), DataError);
   EXPECT_FALSE(fs::exists(bad.out));
+  EXPECT_FALSE(fs::exists(bad.work_dir));  // nothing written, not even an empty work folder
   const std::vector<std::pair<std::string, std::function<void(TrainOptions&)>>> refused = {
       {"unknown stage", [](TrainOptions& b) { b.stages = {"vae", "diffusion"}; }},
       {"resume without a checkpoint", [](TrainOptions& b) { b.resume = true; }},
@@ -537,6 +538,7 @@ TEST_F(TrainerTest, BadOptionsAreRefusedWithoutLosingWork) {
     spoil(bad);
     EXPECT_THROW(train_model(bad), InvalidArgument) << what;
     EXPECT_FALSE(fs::exists(bad.out)) << what;
+    EXPECT_FALSE(fs::exists(bad.work_dir)) << what;
   }
 }
 

@@ -513,6 +513,14 @@ UmfConfig geometric_warmup(const UmfConfig& config, int step, int total, std::pa
   return c;
 }
 
+// Most earlier people one group batch can give S-Flow: the largest scene's
+// n - 1, within the context adapter's agent embedding.
+int64_t most_group_context(const std::vector<int64_t>& people_per_scene, int max_agents) {
+  int64_t largest = 0;
+  for (int64_t n : people_per_scene) largest = std::max(largest, n);
+  return std::min<int64_t>(largest - 1, max_agents);
+}
+
 at::Generator torch_generator(uint64_t seed) { return at::make_generator<at::CPUGeneratorImpl>(seed); }
 
 // Every training step allocates and frees the same activation and gradient
@@ -558,7 +566,6 @@ TrainSummary train_model(const TrainOptions& o) {
     if (std::find(kStageOrder.begin(), kStageOrder.end(), s) == kStageOrder.end())
       throw InvalidArgument("unknown training stage '" + s + "' (expected vae, pflow or sflow)");
   o.config.validate();
-  fs::create_directories(o.work_dir);
   const std::string checkpoint = (fs::path(o.work_dir) / "checkpoint.pt").string();
   if (fs::exists(checkpoint) && !o.resume)
     throw InvalidArgument(checkpoint + " exists: pass --resume to continue it, or choose another work folder");
@@ -609,14 +616,16 @@ TrainSummary train_model(const TrainOptions& o) {
   const UmfConfig& config = state.metadata.config;
   if (sflow_reads_groups(o) && !corpus.group_people.empty()) {
     // Refused before any stage trains, not at the first group batch.
-    size_t largest = 0;
-    for (const auto& g : corpus.group_people) largest = std::max(largest, g.size());
-    const int64_t most_context = std::min<int64_t>(static_cast<int64_t>(largest) - 1, config.max_agents);
+    std::vector<int64_t> people_per_scene;
+    for (const auto& g : corpus.group_people) people_per_scene.push_back(static_cast<int64_t>(g.size()));
+    const int64_t most_context = most_group_context(people_per_scene, config.max_agents);
     if (o.sflow_group_min_context > most_context)
       throw InvalidArgument("--sflow-group-min-context " + std::to_string(o.sflow_group_min_context) +
                             ": the largest group scene gives at most " + std::to_string(most_context) +
                             " earlier people");
   }
+  // Only now, so that refused options or data leave no empty folder behind.
+  fs::create_directories(o.work_dir);
   torch::manual_seed(o.seed);  // the initial weights come from the seed too
   UmfModel model(config);
   model->train();
@@ -707,12 +716,12 @@ TrainSummary train_model(const TrainOptions& o) {
         if (corpus.clip_sequences[c].size() >= 2) pair_clips.push_back(static_cast<int>(c));
       if (pair_clips.empty()) throw InvalidArgument("S-Flow needs multi-person data (InterHuman layout); none was given");
     }
-    size_t largest_group = 0;
-    for (const auto& g : group_latents) largest_group = std::max(largest_group, static_cast<size_t>(g.size(0)));
-    const int64_t most_context = std::min<int64_t>(static_cast<int64_t>(largest_group) - 1, config.max_agents);
-    std::vector<int64_t> group_sizes;  // people per scene, of the scenes of 3 or more
-    for (const auto& g : group_latents)
+    std::vector<int64_t> people_per_scene, group_sizes;  // the latter: of the scenes of 3 or more
+    for (const auto& g : group_latents) {
+      people_per_scene.push_back(g.size(0));
       if (g.size(0) >= 3) group_sizes.push_back(g.size(0));
+    }
+    const int64_t most_context = most_group_context(people_per_scene, config.max_agents);
 
     double last_loss = 0.0;
     for (int step = start_step; step < total; ++step) {

@@ -697,6 +697,7 @@ TEST_F(TrainerTest, InitFromTakesTheUnlistedStagesFromAModel) {
   bad.init_from = model_path("straight");
   bad.stages = {"vae", "sflow"};  // P-Flow's text encoder would sit on the old VAE's latents
   EXPECT_THROW(train_model(bad), InvalidArgument);
+  EXPECT_FALSE(fs::exists(bad.work_dir));
   // A retrained P-Flow: the source's S-Flow read the old text encoder, so it is left out.
   TrainOptions pflow_only = options("init_pflow_only");
   pflow_only.init_from = model_path("straight");
@@ -779,6 +780,7 @@ TEST_F(TrainerTest, WarmStartTrainsAStageOnFromTheModelsWeights) {
   } catch (const InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("no trained pflow"), std::string::npos) << e.what();
   }
+  EXPECT_FALSE(fs::exists(bad.work_dir));
 }
 
 TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClips) {

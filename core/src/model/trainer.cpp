@@ -624,13 +624,13 @@ TrainSummary train_model(const TrainOptions& o) {
                             ": the largest group scene gives at most " + std::to_string(most_context) +
                             " earlier people");
   }
-  // Only now, so that refused options or data leave no empty folder behind.
-  fs::create_directories(o.work_dir);
   torch::manual_seed(o.seed);  // the initial weights come from the seed too
   UmfModel model(config);
   model->train();
   if (resuming) load_checkpoint_weights(checkpoint, model, nullptr);
   else if (init) initialise_from_model(o, *init, state, model);
+  // Only now, so that refused options, data or initial models leave no empty folder behind.
+  fs::create_directories(o.work_dir);
   FeatureNorm norm = FeatureNorm::from(state.metadata.stats);
 
   TrainSummary summary;

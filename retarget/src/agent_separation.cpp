@@ -13,10 +13,16 @@ namespace umf {
 namespace {
 
 // Bones (named by the joint they end at) that must not interpenetrate: pelvis
-// sphere, hips, spine, neck, head, thighs and shins. Feet are left out too:
-// they are planted and shifting them would only slide them.
-constexpr std::array<int, 12> kTrunkBones = {kPelvis, kLeftHip, kRightHip, kSpine1, kSpine2, kSpine3,
-                                             kNeck,   kHead,    kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle};
+// sphere, hips, spine, neck, head, the shoulder girdle (collar bones out to
+// the shoulder joints), thighs and shins. The spine's capsules alone make a
+// chest 22 cm wide, which let two people walking side by side merge at the
+// shoulders; the girdle gives it a real shoulder width. Upper arms, forearms
+// and hands stay free for contact; feet are left out too: they are planted
+// and shifting them would only slide them.
+constexpr std::array<int, 16> kTrunkBones = {kPelvis,      kLeftHip,      kRightHip,  kSpine1,    kSpine2,
+                                             kSpine3,      kNeck,         kHead,      kLeftCollar, kRightCollar,
+                                             kLeftShoulder, kRightShoulder, kLeftKnee, kRightKnee, kLeftAnkle,
+                                             kRightAnkle};
 
 glm::vec3 bone_start(const JointPositions& p, int joint) { return joint == 0 ? p[0] : p[smpl_parents()[joint]]; }
 

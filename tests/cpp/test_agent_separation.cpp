@@ -131,6 +131,33 @@ TEST(AgentSeparation, WalkingThroughSomeoneBecomesWalkingPast) {
   }
 }
 
+// Two people walking side by side with their pelvises 30 cm apart: the
+// spines' capsules do not touch, the shoulders do. They end at least a
+// shoulder width apart, and shoulder to shoulder no closer than the clearance.
+TEST(AgentSeparation, SideBySideWalkersKeepTheirShoulderWidth) {
+  const int T = 40;
+  const auto rest = smpl_reference_skeleton().rest_positions();
+  Scene before = scene_of({walker(T, [](int t) { return glm::vec2(0.0f, 0.05f * t); }),
+                           walker(T, [](int t) { return glm::vec2(0.3f, 0.05f * t); })});
+  ASSERT_GT(worst_trunk_overlap(before), 0.05);
+  Scene after = before;
+  const SeparationOptions o;
+  auto report = separate_agents(after, o);
+  EXPECT_TRUE(report.converged);
+  expect_rigid_horizontal_shift(before, after);
+  // The left shoulder of the person on the right against the right shoulder of the other.
+  const float shoulder_span = rest[kLeftShoulder].x - rest[kRightShoulder].x;
+  const float radii = bone_radius(kLeftShoulder) + bone_radius(kRightShoulder);
+  for (int t = 0; t < T; ++t) {
+    const auto& a = after.agents[0].joints.frames[t];
+    const auto& b = after.agents[1].joints.frames[t];
+    const float apart = std::abs(b[kPelvis].x - a[kPelvis].x);
+    EXPECT_GT(apart, shoulder_span + radii + o.clearance_m - o.tolerance_m - 1e-4f) << t;
+    // Still beside each other, walking together: only pushed sideways.
+    EXPECT_NEAR(b[kPelvis].z, a[kPelvis].z, 1e-4f) << t;
+  }
+}
+
 // A runner brushing past someone overlaps for a few frames only. Smoothing
 // such a short push over 0.25 s would hand those frames a fraction of it per
 // iteration; the separation still converges in a handful of iterations.

@@ -27,7 +27,7 @@ class UMF_PG_settings(bpy.types.PropertyGroup):
     guidance: bpy.props.FloatProperty(name="Guidance", description="Classifier-free guidance scale (1: none)",
                                       default=3.0, min=1.0, max=10.0)
     keep_apart: bpy.props.BoolProperty(name="Keep Apart", default=True,
-                                       description="Shift people apart where their bodies overlap")
+                                       description="Shift people apart where their bodies overlap or come within 5 cm")
     quality: bpy.props.EnumProperty(name="Quality", items=[
         ("FAST", "Fast", "P-Flow 20+5 steps, S-Flow 8"),
         ("DEFAULT", "Default", "P-Flow 45+5 steps, S-Flow 10"),

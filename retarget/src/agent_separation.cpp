@@ -157,7 +157,7 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
   std::vector<Contact> contacts(static_cast<size_t>(T));
   for (int iteration = 0; iteration <= o.max_iterations; ++iteration) {
     std::vector<std::vector<glm::vec2>> push(static_cast<size_t>(N), std::vector<glm::vec2>(static_cast<size_t>(T), glm::vec2(0.0f)));
-    double worst = 0.0;
+    double worst_overlap = 0.0, worst_intrusion = 0.0;  // into the bodies, and into the clearance
     for (int a = 0; a < N; ++a)
       for (int b = a + 1; b < N; ++b) {
         for (int t = 0; t < T; ++t) {
@@ -166,7 +166,8 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
           glm::vec2 pb = glm::vec2(pose(b, t)[0].x, pose(b, t)[0].z) + shift[b][t];
           if (glm::length(pb - pa) > reach[a][t] + reach[b][t] + o.clearance_m) continue;
           contacts[t] = deepest_contact(segments[a][t], shift[a][t], segments[b][t], shift[b][t], o.clearance_m);
-          if (contacts[t].depth > 0.0f) worst = std::max(worst, static_cast<double>(contacts[t].depth - o.clearance_m));
+          worst_intrusion = std::max(worst_intrusion, static_cast<double>(contacts[t].depth));
+          worst_overlap = std::max(worst_overlap, static_cast<double>(contacts[t].depth - o.clearance_m));
         }
         // One direction per stretch of contact: someone walking through
         // another is pushed to one side for the whole encounter, not back
@@ -198,10 +199,11 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
           first = end;
         }
       }
-    if (iteration == 0) report.overlap_before_m = worst;
-    report.overlap_after_m = worst;
+    if (iteration == 0) report.overlap_before_m = worst_overlap;
+    report.overlap_after_m = worst_overlap;
     report.iterations = iteration;
-    report.converged = worst <= o.tolerance_m;
+    // People closer than the clearance are pushed on, not only those who overlap.
+    report.converged = worst_intrusion <= o.tolerance_m;
     if (report.converged || iteration == o.max_iterations) break;
     for (int k = 0; k < N; ++k) {
       auto smooth = smoothed(widened(push[k], static_cast<int>(std::ceil(2.0f * sigma_frames))), sigma_frames);

@@ -158,6 +158,57 @@ TEST(AgentSeparation, SideBySideWalkersKeepTheirShoulderWidth) {
   }
 }
 
+namespace {
+
+// Agent `a` turned half round about its pelvis, so that it faces -Z.
+AgentMotion turned_around(AgentMotion a) {
+  for (auto& pose : a.joints.frames) {
+    const glm::vec3 pelvis = pose[kPelvis];
+    for (auto& j : pose) j = glm::vec3(2.0f * pelvis.x - j.x, j.y, 2.0f * pelvis.z - j.z);
+  }
+  return a;
+}
+
+// Two people face to face, their pelvises `distance` apart along Z.
+Scene face_to_face(float distance) {
+  return scene_of({walker(20, [](int) { return glm::vec2(0.0f); }),
+                   turned_around(walker(20, [&](int) { return glm::vec2(0.0f, distance); }))});
+}
+
+// Whether the trunks of a and b stay apart when b is brought `gap` closer to a.
+bool trunks_at_least_apart(const JointPositions& a, JointPositions b, float gap) {
+  glm::vec3 towards_a = a[kPelvis] - b[kPelvis];
+  towards_a.y = 0.0f;
+  for (auto& j : b) j += gap * glm::normalize(towards_a);
+  return trunk_overlap(a, b) == 0.0;
+}
+
+}  // namespace
+
+// The clearance is a least gap, not only a margin for people who overlap:
+// two people standing chest to chest without touching are moved to it;
+// people as close as the corpus's hugs (pelvises 35-39 cm apart) are not moved.
+TEST(AgentSeparation, PeopleCloserThanTheClearanceAreMovedToIt) {
+  const SeparationOptions o;
+  Scene close = face_to_face(0.26f);
+  ASSERT_EQ(trunk_overlap(close.agents[0].joints.frames[0], close.agents[1].joints.frames[0]), 0.0);
+  ASSERT_FALSE(trunks_at_least_apart(close.agents[0].joints.frames[0], close.agents[1].joints.frames[0], o.clearance_m));
+  Scene after = close;
+  auto report = separate_agents(after, o);
+  EXPECT_TRUE(report.converged);
+  EXPECT_EQ(report.overlap_before_m, 0.0);
+  EXPECT_GT(report.largest_shift_m, 0.0);
+  expect_rigid_horizontal_shift(close, after);
+  for (int t = 0; t < after.num_frames(); ++t)
+    EXPECT_TRUE(trunks_at_least_apart(after.agents[0].joints.frames[t], after.agents[1].joints.frames[t],
+                                      o.clearance_m - o.tolerance_m - 1e-3f)) << t;
+
+  Scene hug = face_to_face(0.35f);
+  Scene kept = hug;
+  EXPECT_EQ(separate_agents(kept, o).largest_shift_m, 0.0);
+  for (int t = 0; t < hug.num_frames(); ++t) EXPECT_EQ(kept.agents[1].joints.frames[t], hug.agents[1].joints.frames[t]);
+}
+
 // A runner brushing past someone overlaps for a few frames only. Smoothing
 // such a short push over 0.25 s would hand those frames a fraction of it per
 // iteration; the separation still converges in a handful of iterations.

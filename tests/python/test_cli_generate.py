@@ -63,8 +63,8 @@ def test_people_are_kept_apart_by_whole_body_shifts(run_umf, model, tmp_path):
         return min(np.linalg.norm(p[i, :, 0, [0, 2]] - p[j, :, 0, [0, 2]], axis=0).min()
                    for i in range(len(p)) for j in range(i + 1, len(p)))
 
-    # Two pelvis spheres of 11 cm never overlap after separation.
-    assert closest_pelvises(pk) >= 0.21
+    # Two pelvis spheres of 11 cm keep the 5 cm clearance (less its 5 mm tolerance) after separation.
+    assert closest_pelvises(pk) >= 0.26
     # Only whole people move, horizontally: poses relative to the pelvis and heights are the model's.
     np.testing.assert_allclose(pk - pk[:, :, :1], pr - pr[:, :, :1], atol=1e-4)
     np.testing.assert_allclose(pk[..., 1], pr[..., 1], atol=1e-5)

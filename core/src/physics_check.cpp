@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "umf/core/features.h"
+#include "umf/retarget/agent_separation.h"
 
 namespace umf {
 
@@ -60,8 +61,11 @@ ClipPhysics measure_clip_physics(const MotionClip& clip) {
     for (int t = 0; t < out.frames; ++t) {
       double deepest = 0.0;
       for (size_t a = 0; a < people.size(); ++a)
-        for (size_t b = a + 1; b < people.size(); ++b)
+        for (size_t b = a + 1; b < people.size(); ++b) {
           deepest = std::max(deepest, capsule_overlap(people[a].frames[t], people[b].frames[t]));
+          out.closest_trunk_gap_m =
+              std::min(out.closest_trunk_gap_m, trunk_gap(people[a].frames[t], people[b].frames[t]));
+        }
       out.interpenetration_sum_m += deepest;
       out.interpenetration_max_m = std::max(out.interpenetration_max_m, deepest);
       if (deepest > 0.05) ++out.deep_contact_frames;
@@ -123,6 +127,16 @@ PhysicsReport summarize_physics(const std::vector<MotionClip>& clips, int thread
   r.interpenetration_mean_m = inter_frames > 0 ? inter / inter_frames : 0.0;
   r.deep_contact_fraction = inter_frames > 0 ? static_cast<double>(deep) / inter_frames : 0.0;
   r.jerk_mean = jerk_n > 0 ? jerk / jerk_n : 0.0;
+  std::vector<double> gaps;
+  for (const auto& c : per_clip)
+    if (std::isfinite(c.closest_trunk_gap_m)) gaps.push_back(c.closest_trunk_gap_m);
+  r.multi_person_clips = static_cast<int>(gaps.size());
+  if (!gaps.empty()) {
+    std::sort(gaps.begin(), gaps.end());
+    auto quantile = [&](double q) { return gaps[static_cast<size_t>(q * static_cast<double>(gaps.size() - 1))]; };
+    r.trunk_gap_p5_m = quantile(0.05);
+    r.trunk_gap_median_m = quantile(0.5);
+  }
   return r;
 }
 
@@ -161,6 +175,9 @@ std::string PhysicsReport::to_json() const {
                       {"interpenetration_mean_cm", interpenetration_mean_m * 1e2},
                       {"interpenetration_max_cm", interpenetration_max_m * 1e2},
                       {"deep_contact_fraction", deep_contact_fraction},
+                      {"multi_person_clips", multi_person_clips},
+                      {"closest_trunk_gap_p5_cm", trunk_gap_p5_m * 1e2},
+                      {"closest_trunk_gap_median_cm", trunk_gap_median_m * 1e2},
                       {"jerk_mean_m_per_s3", jerk_mean}};
   return j.dump(2);
 }
@@ -178,7 +195,13 @@ std::string PhysicsReport::to_table() const {
                 foot_slide_m_per_frame * 1e2, contact_frames, ground_penetration_mean_m * 1e2,
                 ground_penetration_max_m * 1e2, interpenetration_mean_m * 1e2, interpenetration_max_m * 1e2,
                 deep_contact_fraction * 100.0, jerk_mean);
-  return buf;
+  std::string table = buf;
+  if (multi_person_clips > 0) {
+    std::snprintf(buf, sizeof buf, "  closest trunk gap per scene  5%% of scenes under %.1f cm   median %.1f cm\n",
+                  trunk_gap_p5_m * 1e2, trunk_gap_median_m * 1e2);
+    table += buf;
+  }
+  return table;
 }
 
 }  // namespace umf

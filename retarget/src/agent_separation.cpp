@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
@@ -131,6 +132,16 @@ std::vector<glm::vec2> widened(const std::vector<glm::vec2>& x, int radius) {
 
 double trunk_overlap(const JointPositions& a, const JointPositions& b) {
   return std::max(0.0f, deepest_contact(trunk_segments(a), glm::vec2(0.0f), trunk_segments(b), glm::vec2(0.0f), 0.0f).depth);
+}
+
+double trunk_gap(const JointPositions& a, const JointPositions& b) {
+  const TrunkSegments sa = trunk_segments(a), sb = trunk_segments(b);
+  float gap = std::numeric_limits<float>::infinity();
+  for (size_t i = 0; i < kTrunkBones.size(); ++i)
+    for (size_t j = 0; j < kTrunkBones.size(); ++j)
+      gap = std::min(gap, closest_points(sa.start[i], sa.end[i], sb.start[j], sb.end[j]).distance -
+                              bone_radius(kTrunkBones[i]) - bone_radius(kTrunkBones[j]));
+  return gap;
 }
 
 SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {

@@ -175,14 +175,6 @@ Scene face_to_face(float distance) {
                    turned_around(walker(20, [&](int) { return glm::vec2(0.0f, distance); }))});
 }
 
-// Whether the trunks of a and b stay apart when b is brought `gap` closer to a.
-bool trunks_at_least_apart(const JointPositions& a, JointPositions b, float gap) {
-  glm::vec3 towards_a = a[kPelvis] - b[kPelvis];
-  towards_a.y = 0.0f;
-  for (auto& j : b) j += gap * glm::normalize(towards_a);
-  return trunk_overlap(a, b) == 0.0;
-}
-
 }  // namespace
 
 // The clearance is a least gap, not only a margin for people who overlap:
@@ -191,8 +183,9 @@ bool trunks_at_least_apart(const JointPositions& a, JointPositions b, float gap)
 TEST(AgentSeparation, PeopleCloserThanTheClearanceAreMovedToIt) {
   const SeparationOptions o;
   Scene close = face_to_face(0.26f);
-  ASSERT_EQ(trunk_overlap(close.agents[0].joints.frames[0], close.agents[1].joints.frames[0]), 0.0);
-  ASSERT_FALSE(trunks_at_least_apart(close.agents[0].joints.frames[0], close.agents[1].joints.frames[0], o.clearance_m));
+  const double gap_before = trunk_gap(close.agents[0].joints.frames[0], close.agents[1].joints.frames[0]);
+  ASSERT_GT(gap_before, 0.0);
+  ASSERT_LT(gap_before, o.clearance_m - o.tolerance_m);
   Scene after = close;
   auto report = separate_agents(after, o);
   EXPECT_TRUE(report.converged);
@@ -200,13 +193,30 @@ TEST(AgentSeparation, PeopleCloserThanTheClearanceAreMovedToIt) {
   EXPECT_GT(report.largest_shift_m, 0.0);
   expect_rigid_horizontal_shift(close, after);
   for (int t = 0; t < after.num_frames(); ++t)
-    EXPECT_TRUE(trunks_at_least_apart(after.agents[0].joints.frames[t], after.agents[1].joints.frames[t],
-                                      o.clearance_m - o.tolerance_m - 1e-3f)) << t;
+    EXPECT_GE(trunk_gap(after.agents[0].joints.frames[t], after.agents[1].joints.frames[t]),
+              o.clearance_m - o.tolerance_m - 1e-4) << t;
 
   Scene hug = face_to_face(0.35f);
   Scene kept = hug;
   EXPECT_EQ(separate_agents(kept, o).largest_shift_m, 0.0);
   for (int t = 0; t < hug.num_frames(); ++t) EXPECT_EQ(kept.agents[1].joints.frames[t], hug.agents[1].joints.frames[t]);
+}
+
+// The gap is the overlap's negative where they overlap, and grows as one
+// person steps away from the other.
+TEST(AgentSeparation, TrunkGapIsMinusTheOverlapAndGrowsWithDistance) {
+  const auto rest = smpl_reference_skeleton().rest_positions();
+  double previous = -1e9;
+  for (float dz = 0.0f; dz < 1.0f; dz += 0.02f) {
+    auto behind = rest;
+    for (auto& j : behind) j.z += dz;
+    const double gap = trunk_gap(rest, behind), overlap = trunk_overlap(rest, behind);
+    if (overlap > 0.0) EXPECT_NEAR(gap, -overlap, 1e-6) << dz;
+    else EXPECT_GE(gap, 0.0) << dz;
+    EXPECT_GE(gap, previous - 1e-6) << dz;
+    previous = gap;
+  }
+  EXPECT_GT(previous, 0.5);
 }
 
 // A runner brushing past someone overlaps for a few frames only. Smoothing

@@ -6,6 +6,7 @@
 
 #include "umf/core/features.h"
 #include "umf/core/physics_check.h"
+#include "umf/retarget/agent_separation.h"
 
 using namespace umf;
 
@@ -105,4 +106,31 @@ TEST(PhysicsCheck, CapsuleOverlapBetweenPeople) {
   EXPECT_EQ(r.people, 2);
   EXPECT_GT(r.interpenetration_mean_m, 0.1);
   EXPECT_NEAR(r.deep_contact_fraction, 1.0, 1e-9);
+}
+
+TEST(PhysicsCheck, ClosestTrunkGapPerSceneAndItsQuantiles) {
+  const auto rest = smpl_reference_skeleton().rest_positions();
+  // Side by side, the second person stepping away along x from `start` metres.
+  auto pair_from = [&](float start) {
+    return clip_of({moving_rest_body(10, [](int) { return 0.0f; }),
+                    moving_rest_body(10, [&](int t) { return start + 0.02f * t; })});
+  };
+  auto gap_at = [&](float dx) {
+    auto other = rest;
+    for (auto& q : other) q.x += dx;
+    return trunk_gap(rest, other);
+  };
+  ClipPhysics near = measure_clip_physics(pair_from(0.6f));
+  EXPECT_NEAR(near.closest_trunk_gap_m, gap_at(0.6f), 1e-4);  // the first frame is the closest
+  EXPECT_GT(near.closest_trunk_gap_m, 0.0);
+  MotionClip one = clip_of({moving_rest_body(10, [](int) { return 0.0f; })});
+  EXPECT_TRUE(std::isinf(measure_clip_physics(one).closest_trunk_gap_m));
+
+  // One person's clip is left out of the quantiles; of three pairs the median is the middle one.
+  PhysicsReport r = summarize_physics({pair_from(0.9f), one, pair_from(0.6f), pair_from(1.2f)}, 2);
+  EXPECT_EQ(r.multi_person_clips, 3);
+  EXPECT_NEAR(r.trunk_gap_median_m, gap_at(0.9f), 1e-4);
+  EXPECT_NEAR(r.trunk_gap_p5_m, gap_at(0.6f), 1e-4);
+  EXPECT_NE(r.to_table().find("closest trunk gap"), std::string::npos);
+  EXPECT_NE(r.to_json().find("closest_trunk_gap_median_cm"), std::string::npos);
 }

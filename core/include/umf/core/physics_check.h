@@ -5,6 +5,7 @@
 #pragma once
 
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,9 @@ struct ClipPhysics {
   double interpenetration_max_m = 0;
   int interpenetration_frames = 0;  // frames with two or more people
   int deep_contact_frames = 0;      // frames whose overlap exceeds 5 cm
+  // Closest two people's trunk capsules come (trunk_gap, negative when they
+  // overlap), over frames and pairs; infinite for one person.
+  double closest_trunk_gap_m = std::numeric_limits<double>::infinity();
   double jerk_sum = 0;              // |d3p/dt3| in m/s^3 summed over joints and frames
   int jerk_samples = 0;
 };
@@ -49,6 +53,10 @@ struct PhysicsReport {
   double interpenetration_mean_m = 0;  // mean per-frame deepest overlap over multi-person frames
   double interpenetration_max_m = 0;
   double deep_contact_fraction = 0;    // share of multi-person frames overlapping more than 5 cm
+  // Over the clips of two or more people, the 5th percentile and the median
+  // of each clip's closest trunk gap (what the generator's clearance is set by).
+  int multi_person_clips = 0;
+  double trunk_gap_p5_m = 0, trunk_gap_median_m = 0;
   double jerk_mean = 0;                // m/s^3
 
   // Names the thresholds the data set exceeds (empty when it passes).

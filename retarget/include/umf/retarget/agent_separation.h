@@ -14,9 +14,9 @@
 namespace umf {
 
 struct SeparationOptions {
-  // Gap kept between the capsules of two people. 5 cm: 95% of the corpus's
-  // pairs, hugs included, keep at least this much at their closest (median
-  // 58 cm), so it leaves the poses of real contact alone and stops
+  // Least gap kept between the capsules of two people. 5 cm: only 5% of the
+  // corpus's pairs come closer than 4.4 cm at their closest (median 57 cm,
+  // `umf data check`), so it leaves the data's contact alone and stops
   // generated people from standing pressed together.
   float clearance_m = 0.05f;
   float smoothing_seconds = 0.25f; // sigma of the Gaussian the shifts are smoothed with over time (each
@@ -35,6 +35,10 @@ struct SeparationReport {
 
 // Deepest overlap between the trunk and leg capsules of two poses (0 when apart).
 double trunk_overlap(const JointPositions& a, const JointPositions& b);
+
+// Closest distance between those capsules of two poses: the gap the
+// clearance is measured against, negative (minus the overlap) when they overlap.
+double trunk_gap(const JointPositions& a, const JointPositions& b);
 
 // Shifts the agents of `scene` in place. Scenes of one agent are unchanged.
 // Throws DataError for a scene validate_scene rejects (agents of unequal length).

@@ -7,7 +7,8 @@ the pelvis, shaking hands brings two right hands together, a third person
 walks up to a pair and raises a hand; people keep apart and stay on the
 ground.
 
-    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--json out.json] [--no-keep-apart] [--no-solve]
+    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--set checks|paraphrases]
+        [--json out.json] [--no-keep-apart] [--no-solve]
 
 Prints one line per prompt and check with the pass rate over seeds.
 """
@@ -120,6 +121,46 @@ CASES = [
          lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
         ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))]),
 ]
+
+
+def moves_forward(metres):
+    return (f"moves forward > {metres:g} m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > metres))
+
+
+def raises_hand(side):
+    return (f"{side} hand above shoulder > 15% of frames",
+            lambda a: (hand_above_shoulder(a[0], side), hand_above_shoulder(a[0], side) > 0.15))
+
+
+def lifts_ankle(side):
+    return (f"{side} ankle lifts > 25 cm", lambda a: (ankle_lift(a[0], side), ankle_lift(a[0], side) > 0.25))
+
+
+RISES = ("pelvis rises > 10 cm", lambda a: (pelvis_rise(a[0]), pelvis_rise(a[0]) > 0.10))
+SITS = ("pelvis drops below 60%", lambda a: (pelvis_drop_ratio(a[0]), pelvis_drop_ratio(a[0]) < 0.6))
+APART = ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))
+HANDS_MEET = ("right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15))
+
+# The same actions in words the checks above do not use (--set paraphrases).
+PARAPHRASES = [
+    ("an individual strides ahead", 1, 5, [moves_forward(1.0)]),
+    ("a man runs forward", 1, 5, [moves_forward(1.5)]),
+    ("a lady hops up and down", 1, 4, [RISES]),
+    ("a child jumps high", 1, 4, [RISES]),
+    ("a guy raises his left arm and waves", 1, 4, [raises_hand("left")]),
+    ("someone waves hello with the right hand", 1, 4, [raises_hand("right")]),
+    ("a person kicks forward with the right foot", 1, 4, [lifts_ankle("right")]),
+    ("a woman kicks her left leg", 1, 4, [lifts_ankle("left")]),
+    ("a person sits down on the ground", 1, 6, [SITS]),
+    ("the man takes a seat on the floor", 1, 6, [SITS]),
+    ("two men greet each other with a handshake", 2, 5, [HANDS_MEET, APART]),
+    ("two people walk side by side", 2, 5, [APART, moves_forward(1.0)]),
+    ("two people hug", 2, 5, []),
+    ("four people stand around talking", 4, 5, [APART]),
+    ("five people walk together", 5, 6, [APART]),
+    ("a person walks forward while another jumps", 2, 5, [APART]),
+]
+SETS = {"checks": CASES, "paraphrases": PARAPHRASES}
 GROUND = ("feet on the ground (median lowest foot joint in [-3, 10] cm)",
           lambda a: (min(ground_offset(x) for x in a), all(-0.03 <= ground_offset(x) <= 0.10 for x in a)))
 
@@ -127,7 +168,7 @@ GROUND = ("feet on the ground (median lowest foot joint in [-3, 10] cm)",
 def run(args):
     results = []
     with tempfile.TemporaryDirectory() as tmp:
-        for prompt, agents, seconds, checks in CASES:
+        for prompt, agents, seconds, checks in SETS[args.set]:
             outcomes = {name: [] for name, _ in checks + [GROUND]}
             for seed in range(args.seeds):
                 out = pathlib.Path(tmp) / "scene.json"
@@ -164,6 +205,8 @@ def main():
     parser.add_argument("--umf", default=str(ROOT / "build" / "bin" / "umf"))
     parser.add_argument("--model", default=str(ROOT / "samples" / "models" / "umf-default.umf"))
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--set", choices=sorted(SETS), default="checks",
+                        help="the checks above, or the same actions in other words")
     parser.add_argument("--json")
     parser.add_argument("--no-keep-apart", action="store_true",
                         help="check the model's own placement (no separation of overlapping people)")

@@ -138,9 +138,12 @@ double trunk_gap(const JointPositions& a, const JointPositions& b) {
   const TrunkSegments sa = trunk_segments(a), sb = trunk_segments(b);
   float gap = std::numeric_limits<float>::infinity();
   for (size_t i = 0; i < kTrunkBones.size(); ++i)
-    for (size_t j = 0; j < kTrunkBones.size(); ++j)
+    for (size_t j = 0; j < kTrunkBones.size(); ++j) {
+      // The bounding spheres bound the gap from below: skip pairs that cannot be closer.
+      if (glm::length(sb.centre[j] - sa.centre[i]) - sa.bound[i] - sb.bound[j] >= gap) continue;
       gap = std::min(gap, closest_points(sa.start[i], sa.end[i], sb.start[j], sb.end[j]).distance -
                               bone_radius(kTrunkBones[i]) - bone_radius(kTrunkBones[j]));
+    }
   return gap;
 }
 

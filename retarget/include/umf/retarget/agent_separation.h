@@ -1,8 +1,9 @@
 // Keeps generated people out of each other. A model trained on few scenes
 // places later agents too close to earlier ones (see docs/RESULTS.md); this
-// step shifts whole agents horizontally, smoothly over time, until no two
-// bodies' trunk, shoulder-girdle and leg capsules overlap. Arms and hands
-// are left free so that handshakes and hugs keep their contact. Shifts are horizontal only,
+// step shifts whole agents horizontally, smoothly over time, until the
+// trunk, shoulder-girdle and leg capsules of any two bodies keep the
+// clearance between them. Arms and hands are left free so that handshakes
+// and hugs keep their contact. Shifts are horizontal only,
 // so feet stay on the ground; every joint of an agent moves together, so the
 // pose and the bone lengths are unchanged. A shift that changes while a foot
 // is planted slides that foot; the solver's foot locking (foot_lock.h) pins

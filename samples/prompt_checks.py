@@ -87,42 +87,6 @@ def either_hand_above_shoulder(p):
     return max(hand_above_shoulder(p, "left"), hand_above_shoulder(p, "right"))
 
 
-# (prompt, agents, seconds, [(check name, function of agents -> (value, passed))])
-CASES = [
-    ("someone strolls forward", 1, 5, [("moves forward > 1 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > 1.0))]),
-    ("a man jogs ahead quickly", 1, 5, [("moves forward > 1.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > 1.5))]),
-    ("a person steps backwards", 1, 5, [("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
-    ("a woman leaps up in place", 1, 4, [("pelvis rises > 10 cm", lambda a: (pelvis_rise(a[0]), pelvis_rise(a[0]) > 0.10))]),
-    ("a person waves the right hand", 1, 4, [
-        ("right hand above shoulder > 15% of frames", lambda a: (hand_above_shoulder(a[0], "right"), hand_above_shoulder(a[0], "right") > 0.15)),
-        ("right hand higher than left", lambda a: (hand_above_shoulder(a[0], "right") - hand_above_shoulder(a[0], "left"),
-                                                   hand_above_shoulder(a[0], "right") > hand_above_shoulder(a[0], "left")))]),
-    ("a person waves with the left hand", 1, 4, [
-        ("left hand above shoulder > 15% of frames", lambda a: (hand_above_shoulder(a[0], "left"), hand_above_shoulder(a[0], "left") > 0.15))]),
-    ("the person kicks with the left foot", 1, 4, [
-        ("left ankle lifts > 25 cm", lambda a: (ankle_lift(a[0], "left"), ankle_lift(a[0], "left") > 0.25)),
-        ("left ankle lifts more than right", lambda a: (ankle_lift(a[0], "left") - ankle_lift(a[0], "right"),
-                                                        ankle_lift(a[0], "left") > ankle_lift(a[0], "right")))]),
-    ("a person kicks with the right leg", 1, 4, [
-        ("right ankle lifts > 25 cm", lambda a: (ankle_lift(a[0], "right"), ankle_lift(a[0], "right") > 0.25))]),
-    ("a man sits on the floor", 1, 6, [("pelvis drops below 60%", lambda a: (pelvis_drop_ratio(a[0]), pelvis_drop_ratio(a[0]) < 0.6))]),
-    ("two friends shake hands", 2, 5, [
-        ("right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
-        ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))]),
-    ("two people walk next to each other", 2, 5, [
-        ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3)),
-        ("first person moves forward > 1 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > 1.0))]),
-    ("three people stand in a circle", 3, 5, [
-        ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))]),
-    ("two people shake hands, then a third walks up and waves", 3, 6, [
-        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
-        ("third: a hand above the shoulder > 15% of frames",
-         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
-        ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))]),
-]
-
-
 def moves_forward(metres):
     return (f"moves forward > {metres:g} m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > metres))
 
@@ -140,6 +104,38 @@ RISES = ("pelvis rises > 10 cm", lambda a: (pelvis_rise(a[0]), pelvis_rise(a[0])
 SITS = ("pelvis drops below 60%", lambda a: (pelvis_drop_ratio(a[0]), pelvis_drop_ratio(a[0]) < 0.6))
 APART = ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))
 HANDS_MEET = ("right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15))
+
+
+# (prompt, agents, seconds, [(check name, function of agents -> (value, passed))])
+CASES = [
+    ("someone strolls forward", 1, 5, [moves_forward(1.0)]),
+    ("a man jogs ahead quickly", 1, 5, [moves_forward(1.5)]),
+    ("a person steps backwards", 1, 5, [("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
+    ("a woman leaps up in place", 1, 4, [RISES]),
+    ("a person waves the right hand", 1, 4, [
+        raises_hand("right"),
+        ("right hand higher than left", lambda a: (hand_above_shoulder(a[0], "right") - hand_above_shoulder(a[0], "left"),
+                                                   hand_above_shoulder(a[0], "right") > hand_above_shoulder(a[0], "left")))]),
+    ("a person waves with the left hand", 1, 4, [raises_hand("left")]),
+    ("the person kicks with the left foot", 1, 4, [
+        lifts_ankle("left"),
+        ("left ankle lifts more than right", lambda a: (ankle_lift(a[0], "left") - ankle_lift(a[0], "right"),
+                                                        ankle_lift(a[0], "left") > ankle_lift(a[0], "right")))]),
+    ("a person kicks with the right leg", 1, 4, [lifts_ankle("right")]),
+    ("a man sits on the floor", 1, 6, [SITS]),
+    ("two friends shake hands", 2, 5, [HANDS_MEET, APART]),
+    ("two people walk next to each other", 2, 5, [
+        APART,
+        ("first person moves forward > 1 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > 1.0))]),
+    ("three people stand in a circle", 3, 5, [APART]),
+    ("two people shake hands, then a third walks up and waves", 3, 6, [
+        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        ("third: a hand above the shoulder > 15% of frames",
+         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        APART]),
+]
+
 
 # The same actions in words the checks above do not use (--set paraphrases).
 PARAPHRASES = [

@@ -7,7 +7,7 @@ the pelvis, shaking hands brings two right hands together, a third person
 walks up to a pair and raises a hand; people keep apart and stay on the
 ground.
 
-    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--set checks|paraphrases]
+    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--set checks|paraphrases|heldout|heldout2]
         [--json out.json] [--no-keep-apart] [--no-solve]
 
 Prints one line per prompt and check with the pass rate over seeds.
@@ -156,7 +156,116 @@ PARAPHRASES = [
     ("five people walk together", 5, 6, [APART]),
     ("a person walks forward while another jumps", 2, 5, [APART]),
 ]
-SETS = {"checks": CASES, "paraphrases": PARAPHRASES}
+
+# Prompts written by someone who had not seen the corpus's captions, as a user would type them
+# (--set heldout). Only "backs away" and "waves goodbye" also occur in the captions.
+HELDOUT = [
+    # walking / running forward
+    ("a soldier marches forward in a straight line", 1, 5, [moves_forward(1.0)]),
+    ("an old man slowly shuffles forward, slightly hunched over", 1, 6, [moves_forward(0.5)]),
+    ("sprinter bursts off the line and runs straight ahead at full speed", 1, 5, [moves_forward(1.5)]),
+    ("Walk forward confidently, arms swinging naturally.", 1, 5, [moves_forward(1.0)]),
+    # walking backwards
+    ("a person carefully walks backwards, one step at a time", 1, 5, [
+        ("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
+    ("someone nervously backs away a few steps", 1, 4, [
+        ("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
+    # jumping
+    ("a kid jumps up and down excitedly", 1, 4, [RISES]),
+    ("a woman jumps forward with both feet together", 1, 4, [RISES, moves_forward(0.3)]),
+    # raising / waving a named hand
+    ("a woman raises her right hand above her head", 1, 4, [raises_hand("right")]),
+    ("standing still, a man waves goodbye with his left hand", 1, 4, [raises_hand("left")]),
+    ("a girl lifts her left arm high and waves at a friend across the street", 1, 4, [
+        raises_hand("left"),
+        ("left hand higher than right", lambda a: (hand_above_shoulder(a[0], "left") - hand_above_shoulder(a[0], "right"),
+                                                   hand_above_shoulder(a[0], "left") > hand_above_shoulder(a[0], "right")))]),
+    ("the referee puts his right arm straight up in the air", 1, 4, [raises_hand("right")]),
+    # kicking with a named foot
+    ("a footballer kicks the ball hard with his right foot", 1, 4, [lifts_ankle("right")]),
+    ("martial artist throws a high front kick with the left leg", 1, 4, [
+        lifts_ankle("left"),
+        ("left ankle lifts more than right", lambda a: (ankle_lift(a[0], "left") - ankle_lift(a[0], "right"),
+                                                        ankle_lift(a[0], "left") > ankle_lift(a[0], "right")))]),
+    # sitting down on the floor
+    ("a tired hiker plops down on the ground to rest", 1, 6, [SITS]),
+    ("a person lowers themselves to the floor and sits cross-legged", 1, 6, [SITS]),
+    # two people shaking hands
+    ("two business partners shake hands firmly to close the deal", 2, 5, [HANDS_MEET, APART]),
+    # walking together / groups of 2-6
+    ("a couple walks down the street together, side by side", 2, 6, [APART, moves_forward(1.0)]),
+    ("three soldiers march forward in a row", 3, 6, [APART, moves_forward(1.0)]),
+    ("a group of four friends hangs out, standing around and chatting", 4, 5, [APART]),
+    ("six people wait in a loose crowd", 6, 5, [APART]),
+    ("two boxers circle each other, sparring", 2, 5, [APART]),
+    # a third person walks up to two others
+    ("two coworkers are chatting when a third one walks over and waves at them", 3, 6, [
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        ("third: a hand above the shoulder > 15% of frames",
+         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        APART]),
+    ("after two men shake hands, a woman comes over to join them", 3, 6, [
+        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        APART]),
+]
+
+# A second such set, written later by another hand and kept for the final word on a candidate
+# (--set heldout2).
+HELDOUT2 = [
+    # walking / running forward
+    ("walk cycle, forward, relaxed pace", 1, 5, [moves_forward(1.0)]),
+    ("A tourist ambles down the pier, glancing at the boats as she goes.", 1, 6, [moves_forward(0.5)]),
+    ("guard NPC dashes down the corridor toward the alarm, top speed", 1, 5, [moves_forward(1.5)]),
+    # walking backwards
+    ("backpedal a few steps", 1, 4, [
+        ("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
+    ("the goalkeeper retreats toward his line in reverse, keeping his eyes on the play in front of him", 1, 5, [
+        ("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
+    # jumping
+    ("jump!", 1, 4, [RISES]),
+    ("a basketball player springs upward to grab the rebound", 1, 4, [RISES]),
+    ("victory celebration: the athlete bounces on the spot, thrilled after crossing the finish", 1, 4, [RISES]),
+    # raising / waving a named hand
+    ("a student puts up her right hand to ask the teacher a question", 1, 4, [
+        raises_hand("right"),
+        ("right hand higher than left", lambda a: (hand_above_shoulder(a[0], "right") - hand_above_shoulder(a[0], "left"),
+                                                   hand_above_shoulder(a[0], "right") > hand_above_shoulder(a[0], "left")))]),
+    ("left-hand wave toward the camera, idle stance", 1, 4, [raises_hand("left")]),
+    ("a cheerful tour guide holds his left arm up overhead so his group can spot him in the crowd", 1, 5, [
+        raises_hand("left"),
+        ("left hand higher than right", lambda a: (hand_above_shoulder(a[0], "left") - hand_above_shoulder(a[0], "right"),
+                                                   hand_above_shoulder(a[0], "left") > hand_above_shoulder(a[0], "right")))]),
+    ("standing at the curb, a man hails a cab with his right arm stretched high", 1, 4, [raises_hand("right")]),
+    # kicking with a named foot
+    ("the punter boots the ball downfield, right-footed", 1, 4, [lifts_ankle("right")]),
+    ("frustrated, a guy lashes out and boots a trash can with his left foot", 1, 4, [
+        lifts_ankle("left"),
+        ("left ankle lifts more than right", lambda a: (ankle_lift(a[0], "left") - ankle_lift(a[0], "right"),
+                                                        ankle_lift(a[0], "left") > ankle_lift(a[0], "right")))]),
+    ("can-can dancer flings her left leg up high", 1, 4, [lifts_ankle("left")]),
+    # sitting down on the floor
+    ("a kid drops down to sit on the carpet for story time", 1, 6, [SITS]),
+    ("Character crouches and settles onto the grass in a seated pose, then stays there, relaxed.", 1, 6, [SITS]),
+    # two people shaking hands
+    ("two diplomats clasp right hands in front of the press", 2, 5, [HANDS_MEET, APART]),
+    ("pre-match: the two team captains shake hands at midfield", 2, 5, [HANDS_MEET, APART]),
+    # walking together / groups of 2-6
+    ("a pair of hikers trek along a trail together, one just beside the other", 2, 6, [APART, moves_forward(1.0)]),
+    ("5 npcs idling as a group on a street corner", 5, 5, [APART]),
+    ("six students cross the campus lawn as a group on their way to lecture", 6, 6, [APART, moves_forward(1.0)]),
+    # a third person walks up to two others
+    ("two neighbours are talking over the fence; a mail carrier approaches them and lifts a hand in greeting", 3, 6, [
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        ("third: a hand above the shoulder > 15% of frames",
+         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        APART]),
+    ("two traders shake on the bet, and afterwards a friend makes his way over to them", 3, 6, [
+        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        APART]),
+]
+SETS = {"checks": CASES, "paraphrases": PARAPHRASES, "heldout": HELDOUT, "heldout2": HELDOUT2}
 GROUND = ("feet on the ground (median lowest foot joint in [-3, 10] cm)",
           lambda a: (min(ground_offset(x) for x in a), all(-0.03 <= ground_offset(x) <= 0.10 for x in a)))
 
@@ -202,7 +311,7 @@ def main():
     parser.add_argument("--model", default=str(ROOT / "samples" / "models" / "umf-default.umf"))
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--set", choices=sorted(SETS), default="checks",
-                        help="the checks above, or the same actions in other words")
+                        help="the checks above, the same actions in other words, or prompts written without seeing the captions")
     parser.add_argument("--json")
     parser.add_argument("--no-keep-apart", action="store_true",
                         help="check the model's own placement (no separation of overlapping people)")

@@ -158,7 +158,7 @@ PARAPHRASES = [
 ]
 
 # Prompts written by someone who had not seen the corpus's captions, as a user would type them
-# (--set heldout). Only "backs away" and "waves goodbye" also occur in the captions.
+# (--set heldout).
 HELDOUT = [
     # walking / running forward
     ("a soldier marches forward in a straight line", 1, 5, [moves_forward(1.0)]),

@@ -100,6 +100,20 @@ def lifts_ankle(side):
     return (f"{side} ankle lifts > 25 cm", lambda a: (ankle_lift(a[0], side), ankle_lift(a[0], side) > 0.25))
 
 
+def hand_higher(side):
+    other = "left" if side == "right" else "right"
+    return (f"{side} hand higher than {other}",
+            lambda a: (hand_above_shoulder(a[0], side) - hand_above_shoulder(a[0], other),
+                       hand_above_shoulder(a[0], side) > hand_above_shoulder(a[0], other)))
+
+
+def ankle_higher(side):
+    other = "left" if side == "right" else "right"
+    return (f"{side} ankle lifts more than {other}",
+            lambda a: (ankle_lift(a[0], side) - ankle_lift(a[0], other), ankle_lift(a[0], side) > ankle_lift(a[0], other)))
+
+
+MOVES_BACKWARD = ("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))
 RISES = ("pelvis rises > 10 cm", lambda a: (pelvis_rise(a[0]), pelvis_rise(a[0]) > 0.10))
 SITS = ("pelvis drops below 60%", lambda a: (pelvis_drop_ratio(a[0]), pelvis_drop_ratio(a[0]) < 0.6))
 APART = ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))
@@ -110,17 +124,15 @@ HANDS_MEET = ("right hands within 15 cm", lambda a: (right_hands_distance(a), ri
 CASES = [
     ("someone strolls forward", 1, 5, [moves_forward(1.0)]),
     ("a man jogs ahead quickly", 1, 5, [moves_forward(1.5)]),
-    ("a person steps backwards", 1, 5, [("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
+    ("a person steps backwards", 1, 5, [MOVES_BACKWARD]),
     ("a woman leaps up in place", 1, 4, [RISES]),
     ("a person waves the right hand", 1, 4, [
         raises_hand("right"),
-        ("right hand higher than left", lambda a: (hand_above_shoulder(a[0], "right") - hand_above_shoulder(a[0], "left"),
-                                                   hand_above_shoulder(a[0], "right") > hand_above_shoulder(a[0], "left")))]),
+        hand_higher("right")]),
     ("a person waves with the left hand", 1, 4, [raises_hand("left")]),
     ("the person kicks with the left foot", 1, 4, [
         lifts_ankle("left"),
-        ("left ankle lifts more than right", lambda a: (ankle_lift(a[0], "left") - ankle_lift(a[0], "right"),
-                                                        ankle_lift(a[0], "left") > ankle_lift(a[0], "right")))]),
+        ankle_higher("left")]),
     ("a person kicks with the right leg", 1, 4, [lifts_ankle("right")]),
     ("a man sits on the floor", 1, 6, [SITS]),
     ("two friends shake hands", 2, 5, [HANDS_MEET, APART]),
@@ -167,9 +179,9 @@ HELDOUT = [
     ("Walk forward confidently, arms swinging naturally.", 1, 5, [moves_forward(1.0)]),
     # walking backwards
     ("a person carefully walks backwards, one step at a time", 1, 5, [
-        ("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
+        MOVES_BACKWARD]),
     ("someone nervously backs away a few steps", 1, 4, [
-        ("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
+        MOVES_BACKWARD]),
     # jumping
     ("a kid jumps up and down excitedly", 1, 4, [RISES]),
     ("a woman jumps forward with both feet together", 1, 4, [RISES, moves_forward(0.3)]),
@@ -178,15 +190,13 @@ HELDOUT = [
     ("standing still, a man waves goodbye with his left hand", 1, 4, [raises_hand("left")]),
     ("a girl lifts her left arm high and waves at a friend across the street", 1, 4, [
         raises_hand("left"),
-        ("left hand higher than right", lambda a: (hand_above_shoulder(a[0], "left") - hand_above_shoulder(a[0], "right"),
-                                                   hand_above_shoulder(a[0], "left") > hand_above_shoulder(a[0], "right")))]),
+        hand_higher("left")]),
     ("the referee puts his right arm straight up in the air", 1, 4, [raises_hand("right")]),
     # kicking with a named foot
     ("a footballer kicks the ball hard with his right foot", 1, 4, [lifts_ankle("right")]),
     ("martial artist throws a high front kick with the left leg", 1, 4, [
         lifts_ankle("left"),
-        ("left ankle lifts more than right", lambda a: (ankle_lift(a[0], "left") - ankle_lift(a[0], "right"),
-                                                        ankle_lift(a[0], "left") > ankle_lift(a[0], "right")))]),
+        ankle_higher("left")]),
     # sitting down on the floor
     ("a tired hiker plops down on the ground to rest", 1, 6, [SITS]),
     ("a person lowers themselves to the floor and sits cross-legged", 1, 6, [SITS]),
@@ -219,9 +229,9 @@ HELDOUT2 = [
     ("guard NPC dashes down the corridor toward the alarm, top speed", 1, 5, [moves_forward(1.5)]),
     # walking backwards
     ("backpedal a few steps", 1, 4, [
-        ("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
+        MOVES_BACKWARD]),
     ("the goalkeeper retreats toward his line in reverse, keeping his eyes on the play in front of him", 1, 5, [
-        ("moves backward > 0.5 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) < -0.5))]),
+        MOVES_BACKWARD]),
     # jumping
     ("jump!", 1, 4, [RISES]),
     ("a basketball player springs upward to grab the rebound", 1, 4, [RISES]),
@@ -229,20 +239,17 @@ HELDOUT2 = [
     # raising / waving a named hand
     ("a student puts up her right hand to ask the teacher a question", 1, 4, [
         raises_hand("right"),
-        ("right hand higher than left", lambda a: (hand_above_shoulder(a[0], "right") - hand_above_shoulder(a[0], "left"),
-                                                   hand_above_shoulder(a[0], "right") > hand_above_shoulder(a[0], "left")))]),
+        hand_higher("right")]),
     ("left-hand wave toward the camera, idle stance", 1, 4, [raises_hand("left")]),
     ("a cheerful tour guide holds his left arm up overhead so his group can spot him in the crowd", 1, 5, [
         raises_hand("left"),
-        ("left hand higher than right", lambda a: (hand_above_shoulder(a[0], "left") - hand_above_shoulder(a[0], "right"),
-                                                   hand_above_shoulder(a[0], "left") > hand_above_shoulder(a[0], "right")))]),
+        hand_higher("left")]),
     ("standing at the curb, a man hails a cab with his right arm stretched high", 1, 4, [raises_hand("right")]),
     # kicking with a named foot
     ("the punter boots the ball downfield, right-footed", 1, 4, [lifts_ankle("right")]),
     ("frustrated, a guy lashes out and boots a trash can with his left foot", 1, 4, [
         lifts_ankle("left"),
-        ("left ankle lifts more than right", lambda a: (ankle_lift(a[0], "left") - ankle_lift(a[0], "right"),
-                                                        ankle_lift(a[0], "left") > ankle_lift(a[0], "right")))]),
+        ankle_higher("left")]),
     ("can-can dancer flings her left leg up high", 1, 4, [lifts_ankle("left")]),
     # sitting down on the floor
     ("a kid drops down to sit on the carpet for story time", 1, 6, [SITS]),

@@ -58,7 +58,7 @@ std::pair<int, int> step_pair(const py::object& steps) {
 }
 
 Scene generate(PyGenerator& g, const std::string& prompt, int agents, float seconds, uint64_t seed,
-               const py::object& pflow_steps, int sflow_steps, float guidance, int threads,
+               const py::object& pflow_steps, int sflow_steps, float guidance, float sflow_guidance, int threads,
                const py::object& progress, CancelToken* cancel, bool keep_apart, bool solve_skeleton,
                const std::string& precision) {
   GenerateParams p = default_generate_params();
@@ -69,6 +69,7 @@ Scene generate(PyGenerator& g, const std::string& prompt, int agents, float seco
   std::tie(p.pflow_low_steps, p.pflow_high_steps) = step_pair(pflow_steps);
   p.sflow_steps = sflow_steps;
   p.guidance = guidance;
+  p.sflow_guidance = sflow_guidance;
   p.keep_apart = keep_apart;
   p.solve_skeleton = solve_skeleton;
   if (precision != "fp32" && precision != "bf16")
@@ -111,6 +112,7 @@ Scene generate(PyGenerator& g, const std::string& prompt, int agents, float seco
 }  // namespace
 
 void bind_generator(py::module_& m) {
+  const GenerateParams kDefaults = default_generate_params();
   py::class_<CancelToken>(m, "CancelToken", "Set from any thread to stop a running Generator.generate().")
       .def(py::init<>())
       .def("cancel", [](CancelToken& t) { t.flag = true; }, "Stop the running generate() at its next step.")
@@ -129,10 +131,13 @@ void bind_generator(py::module_& m) {
            "stage) is called with increasing fractions; returning False or raising cancels (umf.Cancelled).\n"
            "keep_apart=False keeps the model's placement where people overlap; solve_skeleton=False returns the\n"
            "decoder's joints instead of their bone-length-true solve with planted feet. precision='bf16' runs the\n"
-           "matrix products in bfloat16 (faster on CPUs with avx512_bf16; the motion differs by rounding).",
+           "matrix products in bfloat16 (faster on CPUs with avx512_bf16; the motion differs by rounding).\n"
+           "guidance is P-Flow's classifier-free guidance scale (the first person), sflow_guidance S-Flow's (every\n"
+           "further person).",
            py::arg("prompt"), py::arg("agents") = 1, py::arg("seconds") = 6.0f,
            py::arg("seed") = 0, py::arg("pflow_steps") = py::make_tuple(45, 5), py::arg("sflow_steps") = 10,
-           py::arg("guidance") = 3.0f, py::arg("threads") = 0, py::arg("progress") = py::none(),
+           py::arg("guidance") = kDefaults.guidance, py::arg("sflow_guidance") = kDefaults.sflow_guidance,
+           py::arg("threads") = 0, py::arg("progress") = py::none(),
            py::arg("cancel") = py::none(), py::arg("keep_apart") = true, py::arg("solve_skeleton") = true,
            py::arg("precision") = "fp32");
 }

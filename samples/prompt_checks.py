@@ -15,6 +15,7 @@ Prints one line per prompt and check with the pass rate over seeds.
 import argparse
 import json
 import pathlib
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -290,7 +291,7 @@ def run(args):
                     cmd.append("--no-keep-apart")
                 if args.no_solve:
                     cmd.append("--no-solve")
-                cmd += ["--precision", args.precision]
+                cmd += ["--precision", args.precision] + shlex.split(args.generate_args)
                 done = subprocess.run(cmd, capture_output=True, text=True)
                 if done.returncode != 0:
                     sys.exit(f"umf generate failed for '{prompt}': {done.stderr}")
@@ -326,6 +327,8 @@ def main():
                         help="check the decoder's own joints (no bone-length-true solve, feet not planted)")
     parser.add_argument("--precision", choices=["fp32", "bf16"], default="fp32",
                         help="the generator's matrix products (umf generate --precision)")
+    parser.add_argument("--generate-args", default="",
+                        help="more options for umf generate, e.g. \"--guidance 2 --sflow-steps 20\"")
     run(parser.parse_args())
 
 

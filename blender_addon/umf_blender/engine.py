@@ -151,6 +151,7 @@ class Engine:
             return generator.generate(request.prompt, agents=request.agents, seconds=request.seconds,
                                       seed=request.seed, pflow_steps=request.pflow_steps,
                                       sflow_steps=request.sflow_steps, guidance=request.guidance,
+                                      sflow_guidance=request.guidance,
                                       threads=request.threads, progress=on_progress,
                                       keep_apart=request.keep_apart)
         except umf.Cancelled as e:
@@ -181,7 +182,8 @@ class Engine:
         out = os.path.join(work, "scene.json")
         args = ["generate", "--prompt", request.prompt, "--agents", request.agents, "--seconds", request.seconds,
                 "--seed", request.seed, "--pflow-steps", "%d,%d" % request.pflow_steps,
-                "--sflow-steps", request.sflow_steps, "--guidance", request.guidance, "--threads", request.threads,
+                "--sflow-steps", request.sflow_steps, "--guidance", request.guidance,
+                "--sflow-guidance", request.guidance, "--threads", request.threads,
                 "--quiet", "--out", out]
         if not request.keep_apart:
             args.append("--no-keep-apart")

@@ -24,7 +24,7 @@ class UMF_PG_settings(bpy.types.PropertyGroup):
     seconds: bpy.props.FloatProperty(name="Seconds", description="Duration of the motion", default=4.0, min=0.5,
                                      max=20.0)
     seed: bpy.props.IntProperty(name="Seed", description="Same seed, same motion", default=0, min=0)
-    guidance: bpy.props.FloatProperty(name="Guidance", description="Classifier-free guidance scale (1: none)",
+    guidance: bpy.props.FloatProperty(name="Guidance", description="Classifier-free guidance scale, for every person (1: none)",
                                       default=3.0, min=1.0, max=10.0)
     keep_apart: bpy.props.BoolProperty(name="Keep Apart", default=True,
                                        description="Shift people apart where their bodies overlap or come within 5 cm")

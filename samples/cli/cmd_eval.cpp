@@ -84,7 +84,9 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--diversity-pairs", e.diversity_pairs, "Pairs for Diversity")->capture_default_str();
   cmd->add_option("--pflow-steps", o->pflow_steps, "P-Flow steps LOW,HIGH")->capture_default_str();
   cmd->add_option("--sflow-steps", e.sflow_steps, "S-Flow steps per further agent")->capture_default_str();
-  cmd->add_option("--guidance", e.guidance, "Classifier-free guidance scale")->capture_default_str();
+  cmd->add_option("--guidance", e.guidance, "Classifier-free guidance scale of P-Flow (the first person)")->capture_default_str();
+  cmd->add_option("--sflow-guidance", e.sflow_guidance, "Classifier-free guidance scale of S-Flow (every further person)")
+      ->capture_default_str();
   add_precision_option(cmd, o->precision, "fp32, or bf16: the generator's matrix products in bfloat16");
   cmd->add_flag("!--no-keep-apart", e.keep_apart, "Measure the model's own placement, without the generator's separation");
   cmd->add_flag("!--no-solve", e.solve_skeleton,

@@ -83,7 +83,10 @@ void add_generate_command(CLI::App& app) {
   cmd->add_option("--model", o->model, "Model file (default: $UMF_MODEL or the embedded default)");
   cmd->add_option("--pflow-steps", o->pflow_steps, "P-Flow steps LOW,HIGH (default 45,5)");
   cmd->add_option("--sflow-steps", o->params.sflow_steps, "S-Flow steps per further person")->capture_default_str();
-  cmd->add_option("--guidance", o->params.guidance, "Classifier-free guidance scale")->capture_default_str();
+  cmd->add_option("--guidance", o->params.guidance, "Classifier-free guidance scale of P-Flow (the first person)")
+      ->capture_default_str();
+  cmd->add_option("--sflow-guidance", o->params.sflow_guidance,
+                  "Classifier-free guidance scale of S-Flow (every further person)")->capture_default_str();
   cmd->add_flag("--rk4", o->params.use_rk4, "Integrate with RK4 instead of Euler");
   add_precision_option(cmd, o->precision, "fp32, or bf16: matrix products in bfloat16 (faster with avx512_bf16)");
   cmd->add_flag("!--no-keep-apart", o->params.keep_apart,

@@ -570,6 +570,28 @@ TEST_F(TrainerTest, GeneratorRunsAlgorithmOneForAnyNumberOfAgents) {
   Scene other = g->generate(p);
   EXPECT_NE(other.agents[0].joints.frames[10], s.agents[0].joints.frames[10]);
 
+  // S-Flow's guidance acts on the further people only: the first person,
+  // P-Flow's, is the same to the bit (the separation, which shifts whole
+  // people, is off so that it cannot pass the change on).
+  p.seed = 5;
+  p.keep_apart = false;
+  Scene apart_base = g->generate(p);
+  p.sflow_guidance = 1.0f;
+  Scene unguided = g->generate(p);
+  for (int t = 0; t < 30; ++t) ASSERT_EQ(unguided.agents[0].joints.frames[t], apart_base.agents[0].joints.frames[t]);
+  EXPECT_NE(unguided.agents[1].joints.frames[10], apart_base.agents[1].joints.frames[10]);
+  // An unguided first person is the same whether or not S-Flow is guided
+  // (the guided batch then also carries the empty prompt: rounding only).
+  p.guidance = 1.0f;
+  Scene none = g->generate(p);
+  p.sflow_guidance = 3.0f;
+  Scene second_guided = g->generate(p);
+  for (int t = 0; t < 30; ++t)
+    for (int j = 0; j < kNumJoints; ++j)
+      ASSERT_LT(glm::length(second_guided.agents[0].joints.frames[t][j] - none.agents[0].joints.frames[t][j]), 1e-4f);
+  EXPECT_NE(second_guided.agents[1].joints.frames[10], none.agents[1].joints.frames[10]);
+  p = short_walk(3, 1.0f, 5);
+
   p.prompt = "a person zorbles";
   EXPECT_EQ(g->generate(p).unknown_words, std::vector<std::string>{"zorbles"});
   EXPECT_EQ(g->unknown_words("a person zorbles"), std::vector<std::string>{"zorbles"});
@@ -946,6 +968,9 @@ TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {
   q = p;
   q.sflow_steps = 0;
   EXPECT_NE(message(q).find("step budgets"), std::string::npos);
+  q = p;
+  q.sflow_guidance = -1.0f;
+  EXPECT_NE(message(q).find("S-Flow guidance must be a non-negative number"), std::string::npos);
 
   std::atomic<bool> cancel{true};
   p.cancel = &cancel;

@@ -113,6 +113,16 @@ def test_bf16_is_deterministic_and_close_to_fp32(generator):
     assert np.linalg.norm(fp32.positions - bf16.positions, axis=-1).mean() < 0.01
 
 
+def test_sflow_guidance_changes_the_further_people_only(generator):
+    kwargs = dict(agents=2, seconds=2.0, seed=4, keep_apart=False, threads=1)
+    base = generator.generate("two people wave", **kwargs)
+    other = generator.generate("two people wave", sflow_guidance=1.0, **kwargs)
+    np.testing.assert_array_equal(base.positions[0], other.positions[0])
+    assert not np.array_equal(base.positions[1], other.positions[1])
+    with pytest.raises(umf.InvalidArgument, match="S-Flow guidance"):
+        generator.generate("two people wave", sflow_guidance=-1.0, **kwargs)
+
+
 def test_progress_increases_to_one(generator):
     calls = []
     generator.generate("a person jumps", agents=3, seconds=2.0, seed=1, progress=lambda f, s: calls.append((f, s)))

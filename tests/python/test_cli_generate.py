@@ -45,7 +45,7 @@ def test_same_seed_same_bytes_other_seed_other_motion(run_umf, model, tmp_path):
 def test_budgets_and_unknown_words(run_umf, model, tmp_path):
     out = tmp_path / "budget.json"
     result = generate(run_umf, model, out, "--pflow-steps", "5,2", "--sflow-steps", "3", "--guidance", "2",
-                      prompt="a person zorbles forward", agents=3)
+                      "--sflow-guidance", "1.5", prompt="a person zorbles forward", agents=3)
     scene = json.loads(out.read_text())
     assert len(scene["agents"]) == 3
     assert "zorbles" in scene["unknown_words"]

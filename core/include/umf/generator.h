@@ -34,7 +34,8 @@ struct GenerateParams {
   int pflow_low_steps = 45;   // P-Flow steps at the low-resolution stage(s)
   int pflow_high_steps = 5;   // P-Flow steps at full resolution
   int sflow_steps = 10;       // S-Flow steps per further agent
-  float guidance = 3.0f;      // classifier-free guidance scale (1 = none)
+  float guidance = 3.0f;      // classifier-free guidance scale of P-Flow, the first person (1 = none)
+  float sflow_guidance = 3.0f;  // and of S-Flow, every further person
   bool use_rk4 = false;       // RK4 instead of Euler (4 evaluations per step)
   // Shift people apart where their trunks or legs overlap (agent_separation.h);
   // false returns the model's placement untouched.

@@ -90,6 +90,7 @@ class SceneMaker {
         p.pflow_high_steps = o_.pflow_high_steps;
         p.sflow_steps = o_.sflow_steps;
         p.guidance = o_.guidance;
+        p.sflow_guidance = o_.sflow_guidance;
         p.keep_apart = o_.keep_apart;
         p.solve_skeleton = o_.solve_skeleton;
         p.bf16 = o_.bf16;
@@ -485,7 +486,8 @@ EvalReport evaluate_model(const EvalOptions& o) {
   report.facts = {{"model", o.model}, {"evaluator", o.evaluator}, {"data", o.data}, {"split", o.split},
                   {"replications", std::to_string(o.replications)},
                   {"budget", std::to_string(o.pflow_low_steps) + "/" + std::to_string(o.pflow_high_steps) + "/" +
-                                 std::to_string(o.sflow_steps) + ", guidance " + std::to_string(o.guidance).substr(0, 4)},
+                                 std::to_string(o.sflow_steps) + ", guidance " + std::to_string(o.guidance).substr(0, 4) +
+                                 " (S-Flow " + std::to_string(o.sflow_guidance).substr(0, 4) + ")"},
                   {"keep apart", o.keep_apart ? "yes" : "no"},
                   {"solved onto a skeleton", o.solve_skeleton ? "yes" : "no"},
                   {"precision", o.bf16 ? "bf16" : "fp32"}};

@@ -71,7 +71,8 @@ class ModelGenerator : public Generator {
     for (const auto& q : batch) {
       validate(q, mi);
       if (q.agents != p.agents || q.pflow_low_steps != p.pflow_low_steps || q.pflow_high_steps != p.pflow_high_steps ||
-          q.sflow_steps != p.sflow_steps || q.guidance != p.guidance || q.use_rk4 != p.use_rk4 || q.bf16 != p.bf16)
+          q.sflow_steps != p.sflow_steps || q.guidance != p.guidance ||
+          q.sflow_guidance != p.sflow_guidance || q.use_rk4 != p.use_rk4 || q.bf16 != p.bf16)
         throw InvalidArgument(
             "a generation batch needs one agent count, step budget, guidance and precision for all its scenes");
     }
@@ -105,7 +106,7 @@ class ModelGenerator : public Generator {
     };
 
     auto cond = m_.model->text->forward(ids);
-    const bool guided = p.guidance != 1.0f;
+    const bool guided = p.guidance != 1.0f || (p.agents > 1 && p.sflow_guidance != 1.0f);
     TextCondition cond_pair = guided ? cat_conditions(cond, m_.model->text->empty(B)) : cond;
     // A single person was learnt from single-person data, a group's first person from multi-person data.
     auto dataset = torch::full({B}, p.agents == 1 ? 0 : 1, torch::kLong);
@@ -128,6 +129,7 @@ class ModelGenerator : public Generator {
     stage = "S-Flow";
     FlowSampleOptions so = po;
     so.steps = {p.sflow_steps};
+    so.guidance = p.sflow_guidance;
     for (int i = 1; i < p.agents; ++i) {
       auto prev = torch::stack(generated, 1);  // [B, i, p, r]
       generated.push_back(m_.model->sflow->sample(prev, cond_pair, dataset, so, p.agents >= 3));
@@ -244,6 +246,8 @@ class ModelGenerator : public Generator {
       throw InvalidArgument("step budgets must be positive (P-Flow low may be 0 for full resolution only)");
     if (!(p.guidance >= 0.0f) || !std::isfinite(p.guidance))
       throw InvalidArgument("guidance must be a non-negative number");
+    if (!(p.sflow_guidance >= 0.0f) || !std::isfinite(p.sflow_guidance))
+      throw InvalidArgument("S-Flow guidance must be a non-negative number");
   }
 
   LoadedModel m_;

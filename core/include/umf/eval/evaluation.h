@@ -59,7 +59,8 @@ struct EvalOptions {
   int mm_samples = 30;
   int mm_pairs = 10;
   int pflow_low_steps = 45, pflow_high_steps = 5, sflow_steps = 10;
-  float guidance = 3.0f;
+  float guidance = 3.0f;           // P-Flow's
+  float sflow_guidance = 3.0f;
   bool keep_apart = true;         // the generator's separation of overlapping people
   bool solve_skeleton = true;     // the generator's bone-length-true solve with planted feet
   bool bf16 = false;              // the generator's bf16 matrix products (GenerateParams::bf16)

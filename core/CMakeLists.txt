@@ -50,6 +50,7 @@ add_library(umf_eval
   src/eval/evaluator.cpp
   src/eval/evaluator_train.cpp
   src/eval/metrics.cpp
+  src/eval/pair_spacing.cpp
   src/eval/evaluation.cpp
 )
 target_include_directories(umf_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -20,6 +20,7 @@
 #include "umf/eval/evaluation.h"
 #include "umf/eval/evaluator.h"
 #include "umf/eval/metrics.h"
+#include "umf/eval/pair_spacing.h"
 #include "umf/model/trainer.h"
 
 using namespace umf;
@@ -113,6 +114,61 @@ TEST(Metrics, IntervalIsMeanAndTwoStandardErrors) {
   EXPECT_DOUBLE_EQ(v.mean, 2.5);
   EXPECT_NEAR(v.half_width, 1.96 * std::sqrt(5.0 / 3.0) / 2.0, 1e-12);
   EXPECT_DOUBLE_EQ(interval95({3.0}).half_width, 0.0);
+}
+
+namespace {
+
+// A standing person whose pelvis is at (x, 0.9, z) and whose wrists hang at
+// its sides, 0.2 m to the left and right at 0.8 m height.
+JointPositions standing_at(float x, float z) {
+  JointPositions p{};
+  for (auto& j : p) j = glm::vec3(x, 1.0f, z);
+  p[0] = glm::vec3(x, 0.9f, z);
+  p[20] = glm::vec3(x + 0.2f, 0.8f, z);
+  p[21] = glm::vec3(x - 0.2f, 0.8f, z);
+  return p;
+}
+
+}  // namespace
+
+TEST(PairSpacing, ClosestPelvisesAreHorizontalAndClosestWristsAnyPair) {
+  // b walks from 3 m to 1 m in front of a along z, then reaches out its
+  // left wrist to 5 cm of a's left wrist in the last frame.
+  JointMotion a, b;
+  for (int t = 0; t <= 20; ++t) {
+    a.frames.push_back(standing_at(0.0f, 0.0f));
+    b.frames.push_back(standing_at(0.0f, 3.0f - 0.1f * t));
+  }
+  b.frames.back()[0].y = 0.5f;  // a crouch: height must not count
+  b.frames.back()[20] = a.frames.back()[20] + glm::vec3(0.0f, 0.0f, 0.05f);
+  const PairCloseness c = pair_closeness(a, b);
+  EXPECT_NEAR(c.closest_pelvises_m, 1.0, 1e-5);
+  EXPECT_NEAR(c.closest_wrists_m, 0.05, 1e-5);
+  // Symmetric in the two people.
+  EXPECT_NEAR(pair_closeness(b, a).closest_wrists_m, 0.05, 1e-5);
+  b.frames.pop_back();
+  EXPECT_THROW(pair_closeness(a, b), InvalidArgument);
+  EXPECT_THROW(pair_closeness(JointMotion{}, JointMotion{}), InvalidArgument);
+}
+
+TEST(PairSpacing, MediansAndSharesSplitByWhetherTheRealHandsMeet) {
+  // Pelvises 0.4, 0.6, 0.8 m for the touching scenes, 2.0 and 3.0 m for the others;
+  // hands meet in two of the three touching scenes and one of the two others.
+  const std::vector<PairCloseness> scenes = {{0.4, 0.05}, {0.6, 0.10}, {0.8, 0.30}, {2.0, 0.9}, {3.0, 0.12}};
+  const std::vector<bool> touching = {true, true, true, false, false};
+  const PairSpacing s = pair_spacing(scenes, touching);
+  EXPECT_DOUBLE_EQ(s.median_closest_pelvises_m, 0.8);
+  EXPECT_DOUBLE_EQ(s.median_closest_pelvises_touching_m, 0.6);
+  EXPECT_DOUBLE_EQ(s.hands_meet_touching, 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(s.hands_meet_other, 0.5);
+  // Even counts take the mean of the middle two; an empty side is NaN, not 0.
+  const PairSpacing even = pair_spacing({{1.0, 1.0}, {2.0, 1.0}, {4.0, 1.0}, {8.0, 1.0}}, {false, false, false, false});
+  EXPECT_DOUBLE_EQ(even.median_closest_pelvises_m, 3.0);
+  EXPECT_TRUE(std::isnan(even.median_closest_pelvises_touching_m));
+  EXPECT_TRUE(std::isnan(even.hands_meet_touching));
+  EXPECT_DOUBLE_EQ(even.hands_meet_other, 0.0);
+  EXPECT_THROW(pair_spacing(scenes, {true}), InvalidArgument);
+  EXPECT_THROW(pair_spacing({}, {}), InvalidArgument);
 }
 
 TEST(EvaluatorInput, MotionIsTakenInTheFirstPersonsFrame) {
@@ -308,7 +364,7 @@ TEST_F(EvaluationTest, ProtocolProducesEveryTableForATinyModel) {
   std::printf("%s", r.to_table().c_str());
   std::vector<std::string> names;
   for (const auto& table : r.tables) names.push_back(table.name);
-  EXPECT_EQ(names, (std::vector<std::string>{"text_single", "text_pair", "physics", "groups"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"text_single", "text_pair", "physics", "pair_spacing", "groups"}));
   for (int s = 0; s < 2; ++s) {
     const auto& table = r.tables[static_cast<size_t>(s)];
     ASSERT_EQ(table.rows.size(), 2u);
@@ -322,17 +378,25 @@ TEST_F(EvaluationTest, ProtocolProducesEveryTableForATinyModel) {
     EXPECT_TRUE(std::isnan(table.rows[0].values[6].mean));  // no MultiModality for ground truth
     EXPECT_FALSE(std::isnan(table.rows[1].values[6].mean));
   }
+  // Spacing of pairs: real and generated closest pelvises are distances; shares lie in [0, 1].
+  const auto& spacing = r.tables[3];
+  ASSERT_EQ(spacing.rows.size(), 2u);
+  for (const auto& row : spacing.rows) {
+    EXPECT_GT(row.values[0].mean, 0.0);
+    for (int c : {2, 3})
+      if (!std::isnan(row.values[c].mean)) EXPECT_TRUE(row.values[c].mean >= 0.0 && row.values[c].mean <= 1.0);
+  }
   // Groups of 3 or more people: one row per agent index.
-  EXPECT_GE(r.tables[3].rows.size(), 3u);
-  EXPECT_EQ(r.tables[3].rows[0].values[6].mean, 0.0);  // the first agent has no earlier agent to overlap
+  EXPECT_GE(r.tables[4].rows.size(), 3u);
+  EXPECT_EQ(r.tables[4].rows[0].values[6].mean, 0.0);  // the first agent has no earlier agent to overlap
   auto j = nlohmann::json::parse(r.to_json());
-  EXPECT_EQ(j["tables"].size(), 4u);
+  EXPECT_EQ(j["tables"].size(), 5u);
   EXPECT_TRUE(j["tables"][0]["rows"][0]["values"]["MultiModality"].is_null());
   EXPECT_NE(r.to_csv().find("text_pair,\"tiny\",\"R-top1\","), std::string::npos);
 
   // Only the pairs, and documented errors.
   o.sets = {"pair"};
-  EXPECT_EQ(evaluate_model(o).tables.size(), 2u);  // text_pair and physics
+  EXPECT_EQ(evaluate_model(o).tables.size(), 3u);  // text_pair, physics and pair_spacing
   o.sets = {"triples"};
   EXPECT_THROW(evaluate_model(o), InvalidArgument);
   o.sets = {"pair"};

@@ -42,17 +42,18 @@ def test_evaluator_check_prints_both_sets(run_umf, evaluator, small_corpus):
 
 def test_eval_writes_table_json_and_csv(report):
     out, stdout = report
-    for title in ("Text to motion, one person", "Text to motion, two people", "Physical metrics", "Group scenes"):
+    for title in ("Text to motion, one person", "Text to motion, two people", "Physical metrics", "How near two people come",
+                  "Group scenes"):
         assert title in stdout
     data = json.loads((out / "r.json").read_text())
-    assert [t["name"] for t in data["tables"]] == ["text_single", "text_pair", "physics", "groups"]
+    assert [t["name"] for t in data["tables"]] == ["text_single", "text_pair", "physics", "pair_spacing", "groups"]
     pair = data["tables"][1]
     assert [r["label"] for r in pair["rows"]] == ["Ground Truth", "tiny"]
     assert pair["rows"][0]["values"]["MultiModality"] is None
     assert 0.0 <= pair["rows"][1]["values"]["R-top1"]["mean"] <= pair["rows"][1]["values"]["R-top3"]["mean"] <= 1.0
     with open(out / "r.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert {r["table"] for r in rows} == {"text_single", "text_pair", "physics", "groups"}
+    assert {r["table"] for r in rows} == {"text_single", "text_pair", "physics", "pair_spacing", "groups"}
     fid = [r for r in rows if r["table"] == "text_pair" and r["row"] == "tiny" and r["column"] == "FID"]
     assert len(fid) == 1 and float(fid[0]["mean"]) >= 0.0
 

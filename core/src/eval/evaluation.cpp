@@ -19,6 +19,7 @@
 #include "umf/core/features.h"
 #include "umf/core/physics_check.h"
 #include "umf/core/seed_mix.h"
+#include "umf/eval/pair_spacing.h"
 
 namespace umf {
 namespace fs = std::filesystem;
@@ -162,10 +163,26 @@ std::pair<std::vector<int>, std::vector<int>> halves(int n, uint64_t seed) {
   return {std::vector<int>(order.begin(), mid), std::vector<int>(mid, order.end())};
 }
 
+const std::vector<std::string> kSpacingColumns = {"closest pelvises (m)", "closest pelvises, touching (m)",
+                                                  "hands meet, touching", "hands meet, not touching"};
+
+std::vector<PairCloseness> closeness_of(const std::vector<PeopleMotion>& scenes) {
+  std::vector<PairCloseness> out;
+  for (const auto& s : scenes) out.push_back(pair_closeness(s.at(0), s.at(1)));
+  return out;
+}
+
+std::vector<double> spacing_figures(const std::vector<PairCloseness>& scenes, const std::vector<bool>& touching) {
+  const PairSpacing s = pair_spacing(scenes, touching);
+  return {s.median_closest_pelvises_m, s.median_closest_pelvises_touching_m, s.hands_meet_touching, s.hands_meet_other};
+}
+
 struct SetResult {
   MetricTable text;
   std::vector<double> real_physics;
   std::vector<std::vector<double>> generated_physics;  // per replication
+  std::vector<double> real_spacing;                    // pairs only (kSpacingColumns)
+  std::vector<std::vector<double>> generated_spacing;  // per replication
 };
 
 // Table 1 rows for one set (single people or pairs).
@@ -183,6 +200,12 @@ SetResult evaluate_set(const EvalOptions& o, const std::string& name, const std:
                           std::to_string(batch));
   const Embeddings real = evaluator.embed_motions(people_of(clips));
   const auto seconds = seconds_of(clips);
+  std::vector<bool> touching;  // per clip, whether the real pair's hands meet
+  if (agents == 2) {
+    const auto real_closeness = closeness_of(people_of(clips));
+    for (const auto& c : real_closeness) touching.push_back(c.closest_wrists_m < kHandsMeetM);
+    out.real_spacing = spacing_figures(real_closeness, touching);
+  }
   std::vector<std::vector<double>> gt(kTextColumns.size()), model(kTextColumns.size());
   for (int r = 0; r < o.replications; ++r) {
     const uint64_t seed = mix(o.seed, static_cast<uint64_t>(1000 + r) + (agents << 20));
@@ -205,6 +228,7 @@ SetResult evaluate_set(const EvalOptions& o, const std::string& name, const std:
       model[c].push_back(model_row[c]);
     }
     out.generated_physics.push_back(physics_figures(generated_people, o.threads > 0 ? o.threads : 2));
+    if (agents == 2) out.generated_spacing.push_back(spacing_figures(closeness_of(generated_people), touching));
   }
   // MultiModality: samples of one prompt, once per evaluation; the interval runs over prompts.
   std::vector<double> mm_values;
@@ -492,16 +516,22 @@ EvalReport evaluate_model(const EvalOptions& o) {
                   {"solved onto a skeleton", o.solve_skeleton ? "yes" : "no"},
                   {"precision", o.bf16 ? "bf16" : "fp32"}};
   MetricTable physics{"physics", "Physical metrics (lower is better; real motion for reference)", kPhysicsColumns, {}};
-  auto physics_rows = [&](const std::string& what, const SetResult& r) {
+  MetricTable spacing{"pair_spacing",
+                      "How near two people come, medians over scenes (touching: the real pair's wrists come within 15 cm; "
+                      "hands meet: the share of scenes whose wrists do)",
+                      kSpacingColumns, {}};
+  // A Ground Truth row of real figures and the model's row of intervals over replications.
+  auto add_rows = [&](MetricTable& table, const std::string& suffix, const std::vector<double>& real_figures,
+                      const std::vector<std::vector<double>>& per_replication) {
     std::vector<Interval> real, gen;
-    for (size_t c = 0; c < kPhysicsColumns.size(); ++c) {
+    for (size_t c = 0; c < table.columns.size(); ++c) {
       std::vector<double> per_rep;
-      for (const auto& rep : r.generated_physics) per_rep.push_back(rep[c]);
-      real.push_back({r.real_physics[c], 0.0});
+      for (const auto& rep : per_replication) per_rep.push_back(rep[c]);
+      real.push_back({real_figures[c], 0.0});
       gen.push_back(std::isnan(per_rep[0]) ? Interval{kNaN, 0.0} : interval95(per_rep));
     }
-    physics.rows.push_back({"Ground Truth, " + what, real});
-    physics.rows.push_back({opts.label + ", " + what, gen});
+    table.rows.push_back({"Ground Truth" + suffix, real});
+    table.rows.push_back({opts.label + suffix, gen});
   };
   const std::string sets[2][3] = {
       {"humanml3d", "text_single", "Text to motion, one person (R-precision in batches of " + std::to_string(o.batch_singles) + ")"},
@@ -517,9 +547,11 @@ EvalReport evaluate_model(const EvalOptions& o) {
     auto r = evaluate_set(opts, sets[s][1], sets[s][2], clips, s == 0 ? 1 : 2, s == 0 ? o.batch_singles : o.batch_pairs,
                           maker, *evaluator);
     report.tables.push_back(std::move(r.text));
-    physics_rows(s == 0 ? "one person" : "two people", r);
+    add_rows(physics, s == 0 ? ", one person" : ", two people", r.real_physics, r.generated_physics);
+    if (s == 1) add_rows(spacing, "", r.real_spacing, r.generated_spacing);
   }
   if (!physics.rows.empty()) report.tables.push_back(std::move(physics));
+  if (!spacing.rows.empty()) report.tables.push_back(std::move(spacing));
   const std::string group_folder = data_folder(o.data, "groups");
   if (wanted("groups") && o.max_groups != 0) {
     if (!fs::is_directory(group_folder)) throw DataError(group_folder, "the corpus has no groups folder");

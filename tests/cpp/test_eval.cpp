@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -386,6 +387,9 @@ TEST_F(EvaluationTest, ProtocolProducesEveryTableForATinyModel) {
     for (int c : {2, 3})
       if (!std::isnan(row.values[c].mean)) EXPECT_TRUE(row.values[c].mean >= 0.0 && row.values[c].mean <= 1.0);
   }
+  std::map<std::string, std::string> facts(r.facts.begin(), r.facts.end());
+  ASSERT_EQ(facts.count("interhuman clips whose hands meet"), 1u);
+  EXPECT_LE(std::stoi(facts["interhuman clips whose hands meet"]), std::stoi(facts["interhuman clips"]));
   // Groups of 3 or more people: one row per agent index.
   EXPECT_GE(r.tables[4].rows.size(), 3u);
   EXPECT_EQ(r.tables[4].rows[0].values[6].mean, 0.0);  // the first agent has no earlier agent to overlap

@@ -182,6 +182,7 @@ struct SetResult {
   std::vector<double> real_physics;
   std::vector<std::vector<double>> generated_physics;  // per replication
   std::vector<double> real_spacing;                    // pairs only (kSpacingColumns)
+  int touching_clips = 0;                              // real pairs whose hands meet
   std::vector<std::vector<double>> generated_spacing;  // per replication
 };
 
@@ -204,6 +205,7 @@ SetResult evaluate_set(const EvalOptions& o, const std::string& name, const std:
   if (agents == 2) {
     const auto real_closeness = closeness_of(people_of(clips));
     for (const auto& c : real_closeness) touching.push_back(c.closest_wrists_m < kHandsMeetM);
+    out.touching_clips = static_cast<int>(std::count(touching.begin(), touching.end(), true));
     out.real_spacing = spacing_figures(real_closeness, touching);
   }
   std::vector<std::vector<double>> gt(kTextColumns.size()), model(kTextColumns.size());
@@ -548,7 +550,10 @@ EvalReport evaluate_model(const EvalOptions& o) {
                           maker, *evaluator);
     report.tables.push_back(std::move(r.text));
     add_rows(physics, s == 0 ? ", one person" : ", two people", r.real_physics, r.generated_physics);
-    if (s == 1) add_rows(spacing, "", r.real_spacing, r.generated_spacing);
+    if (s == 1) {
+      add_rows(spacing, "", r.real_spacing, r.generated_spacing);
+      report.facts.emplace_back("interhuman clips whose hands meet", std::to_string(r.touching_clips));
+    }
   }
   if (!physics.rows.empty()) report.tables.push_back(std::move(physics));
   if (!spacing.rows.empty()) report.tables.push_back(std::move(spacing));

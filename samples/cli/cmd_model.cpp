@@ -65,7 +65,9 @@ void add_model_commands(CLI::App& app) {
                           {"hand_contact_real_m", r.hand_contact_real_m},
                           {"hand_contact_decoded_m", r.hand_contact_decoded_m},
                           {"hand_contact_wrist_pose_error_m", r.hand_contact_wrist_pose_error_m},
-                          {"hand_contact_pelvis_error_m", r.hand_contact_pelvis_error_m}};
+                          {"hand_contact_pelvis_error_m", r.hand_contact_pelvis_error_m},
+                          {"hand_contact_pelvises_real_m", r.hand_contact_pelvises_real_m},
+                          {"hand_contact_pelvises_decoded_m", r.hand_contact_pelvises_decoded_m}};
     std::cout << out.dump(2) << "\n";
   });
 

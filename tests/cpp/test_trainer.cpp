@@ -823,7 +823,7 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
     load.max_seconds = static_cast<float>(config.max_frames) / config.fps;
     auto clips = load_dataset(o.data, load);
     int hands = 0, jumps = 0, walks = 0, pairs = 0, contacts = 0;
-    double ankle_lift_sum = 0.0, closest_sum = 0.0;
+    double ankle_lift_sum = 0.0, closest_sum = 0.0, closest_pelvises_sum = 0.0;
     for (const auto& c : clips) {
       const FloatArray& f = c.people[0];
       const int64_t T = std::min<int64_t>(f.rows(), config.max_frames);
@@ -867,6 +867,13 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
         if (closest < 0.15f) {
           ++contacts;
           closest_sum += closest;
+          float pelvises = 1e9f;
+          for (int64_t t = 0; t < T; ++t) {
+            float squared = 0.0f;
+            for (int axis = 0; axis < 3; ++axis) squared += std::pow(at(f, t, 0, axis) - at(g, t, 0, axis), 2.0f);
+            pelvises = std::min(pelvises, std::sqrt(squared));
+          }
+          closest_pelvises_sum += pelvises;
         }
       }
     }
@@ -882,6 +889,8 @@ TEST_F(TrainerTest, VaeCheckCountsTheGesturesJumpsWalksAndHandContactsOfRealClip
     }
     if (contacts > 0) {
       EXPECT_NEAR(r.hand_contact_real_m, closest_sum / contacts, 1e-5) << data_set;
+      EXPECT_NEAR(r.hand_contact_pelvises_real_m, closest_pelvises_sum / contacts, 1e-5) << data_set;
+      EXPECT_GT(r.hand_contact_pelvises_decoded_m, 0.0);
       // Each decoded wrist is off by its pelvis's error plus its reach's, so the
       // decoded closest approach is at most the real one plus both people's errors.
       EXPECT_GT(r.hand_contact_wrist_pose_error_m, 0.0);

@@ -138,6 +138,8 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
         r.hand_contact_kept += decoded_closest < kHandContact;
         r.hand_contact_real_m += closest;
         r.hand_contact_decoded_m += decoded_closest;
+        r.hand_contact_pelvises_real_m += pelvis_distance(q, q2).min().item<double>();
+        r.hand_contact_pelvises_decoded_m += pelvis_distance(p, p2).min().item<double>();
         const int64_t t = real_wrists.argmin().item<int64_t>();
         for (const auto& [decoded_pos, real_pos] : {std::pair{p, q}, std::pair{p2, q2}}) {
           auto reach_error = rel(decoded_pos)[0][t][kRightWrist] - rel(real_pos)[0][t][kRightWrist];
@@ -164,12 +166,10 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
     for (double* v : {&r.ankle_lift_real_m, &r.ankle_lift_decoded_m, &r.foot_contact_real, &r.foot_contact_decoded})
       *v /= r.walking_clips;
   if (r.pair_clips > 0) r.pelvis_distance_error_m /= r.pair_clips;
-  if (r.hand_contact_clips > 0) {
-    r.hand_contact_real_m /= r.hand_contact_clips;
-    r.hand_contact_decoded_m /= r.hand_contact_clips;
-    r.hand_contact_wrist_pose_error_m /= r.hand_contact_clips;
-    r.hand_contact_pelvis_error_m /= r.hand_contact_clips;
-  }
+  if (r.hand_contact_clips > 0)
+    for (double* v : {&r.hand_contact_real_m, &r.hand_contact_decoded_m, &r.hand_contact_wrist_pose_error_m,
+                      &r.hand_contact_pelvis_error_m, &r.hand_contact_pelvises_real_m, &r.hand_contact_pelvises_decoded_m})
+      *v /= r.hand_contact_clips;
   return r;
 }
 

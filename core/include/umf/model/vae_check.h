@@ -52,6 +52,9 @@ struct VaeCheckReport {
   // (mean over both people): the decoded right wrist's error relative to its
   // own pelvis (the arm's reach) and the decoded pelvis's error (the placement).
   double hand_contact_wrist_pose_error_m = 0.0, hand_contact_pelvis_error_m = 0.0;
+  // Whether the reconstruction stands those pairs closer or further apart:
+  // the closest distance between their pelvises over the clip, real and decoded.
+  double hand_contact_pelvises_real_m = 0.0, hand_contact_pelvises_decoded_m = 0.0;
 };
 
 // Throws DataError for a bad model file or data folder, InvalidArgument when

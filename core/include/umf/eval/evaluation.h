@@ -2,7 +2,8 @@
 // corpus split: text-motion metrics for single people and pairs (a Ground
 // Truth row and the model's row, 95% intervals over replications, except
 // MultiModality: measured once, its interval runs over prompts), physical
-// metrics of generated against real motion, and per-agent metrics on the
+// metrics of generated against real motion, how near the two people of a
+// pair come (pair_spacing.h), and per-agent metrics on the
 // group scenes (N = 3..10, never trained on) that show whether error
 // accumulates with the agent index. Also the evaluator's own sanity check.
 //

@@ -34,7 +34,9 @@ const Lexicon& lexicon() {
                  "drink", "eat", "wipe", "scratch", "rub", "open", "close", "drop", "toss", "bounce", "roll", "flip",
                  "land", "crouch", "duck", "wobble", "sway", "rock", "shift", "slide", "perform", "do", "hit",
                  "imitate", "mimic", "pretend", "try", "seem", "appear", "play", "warm", "exercise", "tiptoe",
-                 "high-five", "embrace", "bring", "set", "release", "let", "meet", "talk", "show"});
+                 "high-five", "embrace", "bring", "set", "release", "let", "meet", "talk", "show", "dash", "race",
+                 "retreat", "bound", "spring", "hurl", "creep", "amble", "settle", "queue", "chat", "say", "remain",
+                 "bear", "veer"});
     add("AUX", {"be", "is", "are", "was", "were", "been", "being", "am", "has", "have", "had", "does", "did",
                 "can", "could", "will", "would", "should", "may", "might", "must"});
     add("NOUN", {"person", "man", "woman", "people", "someone", "figure", "human", "guy", "lady", "boy", "girl",
@@ -45,7 +47,8 @@ const Lexicon& lexicon() {
                  "time", "position", "place", "spot", "front", "behind", "way", "path", "dance", "kick", "punch",
                  "jump", "turn", "walk", "run", "wave", "bow", "hug", "handshake", "group", "crowd", "pair", "couple",
                  "stance", "pose", "posture", "weight", "balance", "direction", "angle", "degree", "half", "quarter",
-                 "round", "lap", "loop", "stair", "chair", "table", "wall", "door", "rope", "stick", "hands"});
+                 "round", "lap", "loop", "stair", "chair", "table", "wall", "door", "rope", "stick", "hands", "seat",
+                 "applause", "combination", "area", "audience", "colleague", "character", "reverse", "music"});
     add("ADJ", {"left", "right", "slow", "fast", "quick", "rapid", "big", "small", "large", "little", "long",
                 "short", "high", "low", "same", "other", "both", "full", "half", "straight", "upright", "wide",
                 "narrow", "front", "rear", "forward", "backward", "sideways", "several", "few", "many", "next",

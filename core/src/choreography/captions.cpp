@@ -8,7 +8,8 @@ namespace umf::choreo {
 namespace {
 
 const std::vector<std::string>& subjects() {
-  static const std::vector<std::string> s = {"a person", "someone", "the person", "a man", "a woman", "a figure"};
+  static const std::vector<std::string> s = {"a person", "someone",   "the person", "a man",  "a woman", "a figure",
+                                               "somebody", "the man",   "the woman",  "a boy",  "a girl",  "a character"};
   return s;
 }
 

@@ -177,7 +177,8 @@ GroupScene generate_group_scene(uint64_t seed, float fps, const std::string& act
       m.timeline.actions.push_back(make_walk(m.body, rng, s, duration - 0.8f));
     }
     captions = {"a group of " + count_word + " people walk forward together.", count_word + " people walk side by side in a group.",
-                "a group of people walk ahead together.", "several people walk together in the same direction."};
+                "a group of people walk ahead together.", "several people walk together in the same direction.",
+                "a crowd walks forward together.", count_word + " people stroll along side by side."};
   } else if (kind == "stand in a circle" || kind == "dance in a group") {
     bool dance = kind == "dance in a group";
     circle(0, n, dance ? 1.1f : 0.85f, dance ? 1.2f : 0.9f);
@@ -193,10 +194,13 @@ GroupScene generate_group_scene(uint64_t seed, float fps, const std::string& act
     }
     captions = dance ? std::vector<std::string>{"a group of " + count_word + " people dance together in a circle.",
                                                 count_word + " people dance in a group.", "a group of people dance together.",
-                                                "several people dance in a circle facing each other."}
+                                                "several people dance in a circle facing each other.",
+                                                "a group of friends dance together."}
                      : std::vector<std::string>{"a group of " + count_word + " people stand in a circle.",
                                                 count_word + " people stand in a circle facing each other.",
-                                                "a group of people gather in a circle.", "several people stand around in a circle and chat."};
+                                                "a group of people gather in a circle.", "several people stand around in a circle and chat.",
+                                                count_word + " people stand together and chat.",
+                                                "a group of people stand around and talk."};
   } else if (kind == "surround one person") {
     circle(1, n - 1, 0.85f, 1.3f);
     members[0].origin = {0.0f, 0.0f, 0.0f};
@@ -216,7 +220,8 @@ GroupScene generate_group_scene(uint64_t seed, float fps, const std::string& act
       standing_actions(m, duration);
     }
     captions = {count_word + " people line up one behind the other.", "a group of people stand in a line.",
-                "several people wait in a queue.", "people stand in single file, one behind another."};
+                "several people wait in a queue.", "people stand in single file, one behind another.",
+                "several people queue up one behind the other."};
   }
 
   const float total = [&] {

@@ -150,7 +150,9 @@ PairScene generate_pair_scene(uint64_t seed, float fps, const std::string& inter
                   "someone holds out an object and the other person takes it."};
     } else {
       captions = {"two people shake hands with their right hands.", "two people face each other and shake hands.",
-                  "a person shakes the right hand of another person.", "two people greet each other with a handshake."};
+                  "a person shakes the right hand of another person.", "two people greet each other with a handshake.",
+                  "two people meet and shake hands.", "two colleagues shake right hands in greeting.",
+                  "a pair of people shake hands."};
     }
   } else if (kind == "hug" || kind == "approach and greet") {
     const bool hug = kind == "hug";
@@ -180,7 +182,8 @@ PairScene generate_pair_scene(uint64_t seed, float fps, const std::string& inter
         }));
       }
       captions = {"two people walk towards each other and hug.", "two people embrace each other.",
-                  "two people approach and give each other a hug.", "a person hugs another person tightly."};
+                  "two people approach and give each other a hug.", "a person hugs another person tightly.",
+                  "two friends walk up to each other and embrace.", "two people hug each other warmly."};
     } else {
       bool wave = rng.chance(0.5f);
       if (wave) {
@@ -208,7 +211,8 @@ PairScene generate_pair_scene(uint64_t seed, float fps, const std::string& inter
     a.timeline.actions.push_back(reach_action(kind, A, kRight, d, 0.0f, d, [=](float) { return glm::vec3(-0.12f, h, da - 0.02f); }, 0.1f));
     b.timeline.actions.push_back(reach_action(kind, B, kLeft, d, 0.0f, d, [=](float) { return glm::vec3(0.12f, h, db - 0.02f); }, 0.1f));
     captions = {"two people give each other a high five.", "two people slap hands above their heads in a high five.",
-                "a person gives a high five to another person.", "two people raise their hands and high five."};
+                "a person gives a high five to another person.", "two people raise their hands and high five.",
+                "two friends high five each other."};
   } else if (kind == "wave at each other" || kind == "bow to each other") {
     face_to_face(kind == "bow to each other" ? rng.uniform(1.4f, 2.0f) : rng.uniform(2.5f, 4.0f));
     if (kind == "wave at each other") {
@@ -340,7 +344,8 @@ PairScene generate_pair_scene(uint64_t seed, float fps, const std::string& inter
       a.timeline.actions.push_back(make_walk(A, rng, sa, dw, curve));
       b.timeline.actions.push_back(make_walk(B, rng, sb, dw, curve));
       captions = {"two people walk side by side.", "two people walk forward next to each other.",
-                  "two people stroll together side by side.", "a person walks beside another person."};
+                  "two people stroll together side by side.", "a person walks beside another person.",
+                  "two people walk alongside each other.", "a pair walks forward together, side by side."};
       if (curve != 0.0f) captions.push_back(std::string("two people walk side by side, turning to the ") + (curve > 0 ? "left." : "right."));
     } else if (kind == "follow") {
       float s = rng.uniform(0.9f, 1.3f), gap = rng.uniform(1.3f, 2.0f);

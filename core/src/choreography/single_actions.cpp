@@ -74,7 +74,7 @@ Action walk_like(const std::string& name, const Body& body, Rng& rng, const std:
     float d = rng.uniform(2.5f, 5.0f);
     a = gait_action(body, g, [s](float) { return glm::vec3(0, 0, s); }, [](float) { return 0.0f; }, d, 0.8f);
     a.phrases = {"jogs forward", "jogs ahead" + speed_adverb(s, 2.0f, 2.4f), "runs slowly forward",
-                 "does a light jog forward", "jogs straight ahead"};
+                 "does a light jog forward", "jogs straight ahead", "goes for a jog", "jogs along at an easy pace"};
   } else if (name == "run") {
     float s = rng.uniform(3.0f, 4.0f);
     g.period = rng.uniform(0.62f, 0.7f), g.stance = 0.36f, g.step_height = 0.14f, g.bob = 0.035f, g.crouch = 0.06f;
@@ -82,7 +82,7 @@ Action walk_like(const std::string& name, const Body& body, Rng& rng, const std:
     float d = rng.uniform(2.5f, 4.5f);
     a = gait_action(body, g, [s](float) { return glm::vec3(0, 0, s); }, [](float) { return 0.0f; }, d, 1.0f);
     a.phrases = {"runs forward", s > 3.6f ? "sprints forward" : "runs ahead", "runs forward quickly",
-                 "breaks into a run", "runs straight ahead"};
+                 "breaks into a run", "runs straight ahead", "dashes forward", "races ahead"};
   } else if (name == "walk backwards") {
     float s = rng.uniform(0.5f, 1.0f);
     g.period = rng.uniform(1.05f, 1.25f), g.lean = -0.04f, g.arm_swing = 0.12f, g.step_height = 0.06f;
@@ -90,7 +90,7 @@ Action walk_like(const std::string& name, const Body& body, Rng& rng, const std:
     a = gait_action(body, g, [s](float) { return glm::vec3(0, 0, -s); }, [](float) { return 0.0f; }, d, 0.7f);
     std::string adv = speed_adverb(s, 0.65f, 0.9f);
     a.phrases = {"walks backwards" + adv, "steps backwards" + adv, "walks backward", "moves backwards a few steps",
-                 "backs up" + adv};
+                 "backs up" + adv, "backs away" + adv, "retreats a few steps backwards", "walks in reverse"};
   } else if (name == "sidestep") {
     int limb = parse_limb(side, rng);
     float s = rng.uniform(0.3f, 0.55f);
@@ -100,7 +100,7 @@ Action walk_like(const std::string& name, const Body& body, Rng& rng, const std:
     a = gait_action(body, g, [vx](float) { return glm::vec3(vx, 0, 0); }, [](float) { return 0.0f; }, d, 0.6f);
     a.side = side_word(limb);
     a.phrases = {"sidesteps to the " + a.side, "steps sideways to the " + a.side, "shuffles to the " + a.side,
-                 "moves to the " + a.side + " with side steps"};
+                 "moves to the " + a.side + " with side steps", "side-steps a few times to the " + a.side};
   } else if (name == "turn" || name == "spin") {
     int limb = parse_limb(side, rng);
     bool spin = name == "spin";
@@ -145,7 +145,7 @@ Action walk_like(const std::string& name, const Body& body, Rng& rng, const std:
       return p;
     };
     a.phrases = {"crawls forward on hands and knees", "gets down and crawls forward", "crawls on all fours",
-                 "drops to the floor and crawls ahead" + speed_adverb(s, 0.3f, 0.4f)};
+                 "drops to the floor and crawls ahead" + speed_adverb(s, 0.3f, 0.4f), "creeps forward on hands and knees"};
   } else if (name == "stumble") {
     float s = rng.uniform(1.0f, 1.3f), trip = rng.uniform(1.2f, 1.8f);
     g.period = 1.05f;
@@ -165,7 +165,7 @@ Action walk_like(const std::string& name, const Body& body, Rng& rng, const std:
       return p;
     };
     a.phrases = {"stumbles forward", "trips and catches their balance", "walks and stumbles, almost falling",
-                 "loses balance while walking and recovers"};
+                 "loses balance while walking and recovers", "trips over something while walking"};
   } else {
     // walk: straight or on a gentle curve
     float s = rng.uniform(0.8f, 1.6f);
@@ -179,10 +179,13 @@ Action walk_like(const std::string& name, const Body& body, Rng& rng, const std:
       std::string dir = curve > 0 ? "left" : "right";
       a.side = dir;
       a.phrases = {"walks forward" + adv + ", curving to the " + dir, "walks in a curve to the " + dir,
-                   "walks" + adv + " along an arc to the " + dir, "walks ahead and veers to the " + dir};
+                   "walks" + adv + " along an arc to the " + dir, "walks ahead and veers to the " + dir,
+                   "walks forward and bears " + dir};
     } else {
       a.phrases = {"walks forward" + adv, "walks" + adv + " straight ahead", "takes a few steps forward",
-                   s < 1.0f ? "strolls forward" : "walks ahead", "walks forward in a straight line"};
+                   s < 1.0f ? "strolls forward" : "walks ahead", "walks forward in a straight line",
+                   s < 1.0f ? "ambles forward" : "walks briskly ahead", "goes for a walk", "heads forward on foot",
+                   "paces forward"};
     }
   }
   a.name = name;
@@ -263,11 +266,14 @@ Action jump_like(const std::string& name, const Body& body, Rng& rng, const std:
     std::string dir = forward ? " forward" : " in place";
     a.phrases = {"hops on the " + a.side + " leg" + dir, "hops on one foot, the " + a.side + " one",
                  "jumps on the " + a.side + " foot " + times, "lifts the " + side_word(free_leg) + " foot and hops on the " +
-                                                                   a.side + " leg"};
+                                                                   a.side + " leg",
+                 "hops on one leg, the " + a.side};
   } else if (forward) {
-    a.phrases = {"jumps forward", "leaps forward with both feet", "jumps forward " + times, "hops forward with both feet"};
+    a.phrases = {"jumps forward", "leaps forward with both feet", "jumps forward " + times, "hops forward with both feet",
+                 "bounds forward", "does a long jump forward"};
   } else {
-    a.phrases = {"jumps in place", "jumps up and down " + times, "jumps straight up", "jumps on the spot " + times};
+    a.phrases = {"jumps in place", "jumps up and down " + times, "jumps straight up", "jumps on the spot " + times,
+                 "leaps into the air", "springs up into the air " + times, "bounces up and down on both feet"};
   }
   return a;
 }
@@ -296,7 +302,8 @@ Action upper_body_action(const std::string& name, const Body& body, Rng& rng, co
     };
     a.side = "both";
     a.phrases = overhead ? std::vector<std::string>{"claps the hands above the head", "claps overhead", "raises both hands and claps above the head"}
-                         : std::vector<std::string>{"claps the hands", "claps a few times", "applauds", "claps both hands together"};
+                         : std::vector<std::string>{"claps the hands", "claps a few times", "applauds", "claps both hands together",
+                                                    "gives a round of applause"};
   } else if (name == "point") {
     int dir = rng.integer(0, 2);  // forward, to its side, up
     float hold = rng.uniform(1.0f, 2.2f), d = hold + 1.0f;
@@ -315,7 +322,8 @@ Action upper_body_action(const std::string& name, const Body& body, Rng& rng, co
     a.side = side_word(limb);
     std::string where = dir == 0 ? "forward" : dir == 1 ? "to the " + a.side : "up";
     a.phrases = {"points " + where + " with the " + a.side + " hand", "raises the " + a.side + " arm and points " + where,
-                 "points " + where + " with the " + a.side + " arm", "uses the " + a.side + " hand to point " + where};
+                 "points " + where + " with the " + a.side + " arm", "uses the " + a.side + " hand to point " + where,
+                 "gestures " + where + " with the " + a.side + " hand"};
   } else if (name == "raise arms" || name == "stretch") {
     bool stretch = name == "stretch";
     int mask = stretch ? 3 : (rng.chance(0.5f) ? 3 : (limb == kLeft ? 1 : 2));
@@ -351,7 +359,8 @@ Action upper_body_action(const std::string& name, const Body& body, Rng& rng, co
       std::string arms = mask == 3 ? "both arms" : "the " + a.side + " arm";
       std::string hands = mask == 3 ? "both hands" : "the " + a.side + " hand";
       a.phrases = {"raises " + arms + " above the head", "lifts " + arms + " up", "puts " + hands + " up in the air",
-                   "raises " + arms + " and lowers " + (mask == 3 ? "them" : "it") + " again"};
+                   "raises " + arms + " and lowers " + (mask == 3 ? "them" : "it") + " again",
+                   "holds " + arms + " up high", "reaches up with " + arms};
     }
   } else if (name == "punch") {
     bool both = rng.chance(0.35f);
@@ -378,10 +387,11 @@ Action upper_body_action(const std::string& name, const Body& body, Rng& rng, co
     a.side = both ? "both" : side_word(limb);
     if (both)
       a.phrases = {"punches with both fists", "throws punches with both hands", "boxes, punching left and right",
-                   "throws a series of punches"};
+                   "throws a series of punches", "does a boxing combination"};
     else
       a.phrases = {"punches with the " + a.side + " fist", "throws a " + a.side + " punch",
-                   "punches forward with the " + a.side + " hand", "jabs with the " + a.side + " arm"};
+                   "punches forward with the " + a.side + " hand", "jabs with the " + a.side + " arm",
+                   "strikes forward with the " + a.side + " fist"};
   } else if (name == "throw") {
     float d = rng.uniform(2.2f, 3.0f);
     float release = 1.0f + rng.uniform(0.0f, 0.3f);
@@ -400,7 +410,8 @@ Action upper_body_action(const std::string& name, const Body& body, Rng& rng, co
     };
     a.side = side_word(limb);
     a.phrases = {"throws something with the " + a.side + " hand", "throws a ball overhand with the " + a.side + " arm",
-                 "winds up and throws with the " + a.side + " arm", "throws an object forward with the " + a.side + " hand"};
+                 "winds up and throws with the " + a.side + " arm", "throws an object forward with the " + a.side + " hand",
+                 "tosses something with the " + a.side + " hand", "hurls a ball with the " + a.side + " arm"};
   } else if (name == "look around") {
     int first = limb;
     float d = rng.uniform(2.5f, 4.0f), amount = rng.uniform(0.6f, 1.1f);
@@ -417,7 +428,7 @@ Action upper_body_action(const std::string& name, const Body& body, Rng& rng, co
     a.side = side_word(first);
     std::string other = side_word(1 - first);
     a.phrases = {"looks around", "looks to the " + a.side + " and then to the " + other,
-                 "turns the head to look " + a.side + " and " + other, "glances around"};
+                 "turns the head to look " + a.side + " and " + other, "glances around", "looks about, scanning the area"};
   } else if (name == "idle") {
     float d = rng.uniform(2.0f, 4.0f), sway = rng.uniform(0.01f, 0.025f), f = rng.uniform(0.2f, 0.4f);
     a.duration = d;
@@ -428,7 +439,8 @@ Action upper_body_action(const std::string& name, const Body& body, Rng& rng, co
       p.neck.y = 0.15f * std::sin(2.0f * kPi * 0.13f * t + 1.0f);
       return p;
     };
-    a.phrases = {"stands still", "stands in place", "waits, standing", "stands idle", "stands and shifts weight"};
+    a.phrases = {"stands still", "stands in place", "waits, standing", "stands idle", "stands and shifts weight",
+                 "remains standing", "stays where they are"};
   } else {
     throw InvalidArgument("unknown action '" + name + "'");
   }
@@ -474,7 +486,7 @@ Action posture_action(const std::string& name, const Body& body, Rng& rng, const
     }
     a.phrases = {count == 1 ? "squats down and stands back up" : "does " + std::to_string(count) + " squats",
                  depth > 0.8f ? "bends the knees into a deep squat" : "bends the knees and squats",
-                 "squats", "lowers into a squat and rises again"};
+                 "squats", "lowers into a squat and rises again", "crouches down and stands back up", "does a squat"};
   } else if (name == "sit down" || name == "lie down") {
     float t = 0.0f;
     keys.push_back({t, stand});
@@ -485,7 +497,9 @@ Action posture_action(const std::string& name, const Body& body, Rng& rng, const
       keys.push_back({t += 0.9f, squat_pose(0.8f)});
       keys.push_back({t += 1.0f, stand});
       a.phrases = {"sits down on the ground and stands back up", "sits on the floor for a moment, then gets up",
-                   "lowers to the ground, sits, and stands up again", "sits down and gets back up"};
+                   "lowers to the ground, sits, and stands up again", "sits down and gets back up",
+                   "takes a seat on the floor and stands up again", "has a seat on the ground, then rises",
+                   "sits on the floor for a while and gets up", "settles onto the floor, then stands"};
     } else {
       Pose lie = stand;
       // Lying flat: the pelvis goes back far enough that the legs lie nearly
@@ -500,7 +514,7 @@ Action posture_action(const std::string& name, const Body& body, Rng& rng, const
       keys.push_back({t += 1.2f, lie});
       keys.push_back({t += rng.uniform(1.0f, 2.5f), lie});
       a.phrases = {"lies down on the ground", "sits down and lies on the back", "lies down flat on the back",
-                   "gets down and lies on the floor"};
+                   "gets down and lies on the floor", "lays down flat on the floor", "lies on the ground, face up"};
     }
   } else if (name == "kneel") {
     // The kneeling leg steps back and its knee goes to the ground.
@@ -521,7 +535,8 @@ Action posture_action(const std::string& name, const Body& body, Rng& rng, const
       if (k == 1 || k == 4) keys[k].pose.leg[limb].planted = 0.0f;
     a.side = side_word(limb);
     a.phrases = {"kneels down on the " + a.side + " knee", "goes down on one knee, the " + a.side + ", and gets back up",
-                 "kneels on the " + a.side + " knee for a moment", "drops to the " + a.side + " knee and stands up"};
+                 "kneels on the " + a.side + " knee for a moment", "drops to the " + a.side + " knee and stands up",
+                 "takes a knee, the " + a.side + " one", "gets down on the " + a.side + " knee"};
   } else if (name == "bow") {
     return make_bow(body, rng, rng.uniform(2.0f, 3.0f), rng.uniform(0.45f, 1.0f));
   } else if (name == "pick up") {
@@ -537,7 +552,8 @@ Action posture_action(const std::string& name, const Body& body, Rng& rng, const
     a.side = side_word(limb);
     a.phrases = {"picks something up from the ground with the " + a.side + " hand", "bends down and picks up an object",
                  "reaches down to the floor and picks something up with the " + a.side + " hand",
-                 "bends over to pick something up with the " + a.side + " hand"};
+                 "bends over to pick something up with the " + a.side + " hand",
+                 "grabs something off the floor with the " + a.side + " hand"};
   } else if (name == "kick") {
     Pose guard = guard_pose(body);
     guard.pelvis.x = -side_sign(limb) * 0.5f * body.foot_half_width;
@@ -563,7 +579,9 @@ Action posture_action(const std::string& name, const Body& body, Rng& rng, const
     keys[6].pose.leg[limb].planted = 0.0f;  // the foot is still landing
     a.side = side_word(limb);
     a.phrases = {"kicks with the " + a.side + " leg", "kicks forward with the " + a.side + " foot",
-                 "does a front kick with the " + a.side + " leg", "raises the " + a.side + " knee and kicks"};
+                 "does a front kick with the " + a.side + " leg", "raises the " + a.side + " knee and kicks",
+                 "kicks out with the " + a.side + " leg", "kicks a ball with the " + a.side + " foot",
+                 "swings the " + a.side + " leg in a kick"};
   } else if (name == "balance on one leg") {
     // limb is the standing leg; the other foot is lifted.
     const int lift = 1 - limb;
@@ -585,7 +603,7 @@ Action posture_action(const std::string& name, const Body& body, Rng& rng, const
     a.side = side_word(limb);
     a.phrases = {"balances on the " + a.side + " leg", "stands on the " + a.side + " foot with the arms out",
                  "lifts the " + side_word(lift) + " foot and balances on the " + a.side + " leg",
-                 "holds a one-legged stance on the " + a.side + " leg"};
+                 "holds a one-legged stance on the " + a.side + " leg", "stands on one leg, the " + a.side};
   } else {
     throw InvalidArgument("unknown action '" + name + "'");
   }
@@ -644,11 +662,13 @@ Action make_wave(const Body& body, Rng& rng, int mask, float duration) {
   if (mask == 3) {
     a.side = "both";
     a.phrases = {"waves with both hands", "waves both arms above the head", "raises both hands and waves",
-                 "waves enthusiastically with both arms"};
+                 "waves enthusiastically with both arms", "waves both hands in the air"};
   } else {
     a.side = mask == 1 ? "left" : "right";
     a.phrases = {"waves with the " + a.side + " hand", "raises the " + a.side + " hand and waves",
-                 "waves the " + a.side + " arm in greeting", "waves hello with the " + a.side + " hand"};
+                 "waves the " + a.side + " arm in greeting", "waves hello with the " + a.side + " hand",
+                 "gives a wave with the " + a.side + " hand", "lifts the " + a.side + " hand and waves",
+                 "waves goodbye with the " + a.side + " hand", "says hi, waving the " + a.side + " hand"};
   }
   return a;
 }
@@ -671,7 +691,7 @@ Action make_bow(const Body& body, Rng& rng, float duration, float depth) {
   a.duration = duration;
   a.pose = [keys](float t) { return keyed(keys, t); };
   a.phrases = {depth > 0.8f ? "bows deeply" : "bows", "takes a bow", "bends forward in a bow",
-               hand_on_chest ? "bows with the right hand on the chest" : "bows politely"};
+               hand_on_chest ? "bows with the right hand on the chest" : "bows politely", "bows to an audience"};
   if (hand_on_chest) a.side = "right";
   return a;
 }

@@ -38,10 +38,14 @@ work=${1:-out/default-model}
 umf=build/bin/umf
 [ -x "$umf" ] || bash scripts/build.sh
 mkdir -p "$work"
-# A corpus of an earlier recipe lacks the train groups; the rest of it is byte
-# for byte what this command writes, so checkpoints made on it stay valid.
-if [ ! -f "$work/corpus/stats.json" ] || [ ! -s "$work/corpus/groups/split/train.txt" ]; then
-  rm -rf "$work/corpus"
+# A corpus of an earlier recipe lacks the train groups or has older captions
+# (stats.json's captions_version, kCaptionsVersion in core/include/umf/core/choreography.h);
+# its motions are byte for byte what this command writes. The VAE stages read
+# only motions, so their checkpoints stay valid; the flows read the captions and
+# start again.
+if [ ! -f "$work/corpus/stats.json" ] || [ ! -s "$work/corpus/groups/split/train.txt" ] ||
+  ! grep -q '"captions_version": 2' "$work/corpus/stats.json"; then
+  rm -rf "$work/corpus" "$work/train-flows" "$work/umf-default.umf"
   "$umf" data synth --out "$work/corpus" --seed 1 --singles 20000 --pairs 8000 --groups 200 --train-groups 1000 \
     --threads 2
 fi

@@ -59,7 +59,11 @@ def test_synth_train_groups_go_to_the_train_split(tmp_path, run_umf, small_corpu
     assert (split / "test.txt").read_text().split() == ["1", "2", "3", "4"]
     assert (split / "train.txt").read_text().split() == ["5", "6"]
     import json
-    assert json.loads((out / "stats.json").read_text())["train_groups"] == 2
+    stats = json.loads((out / "stats.json").read_text())
+    assert stats["train_groups"] == 2
+    # samples/train_default.sh reads the caption set's version to tell a current corpus from an older one.
+    recipe = (pathlib.Path(__file__).resolve().parents[2] / "samples" / "train_default.sh").read_text()
+    assert f'"captions_version": {stats["captions_version"]}' in recipe
     # The evaluation's group scenes are those of the corpus without train groups.
     for person in sorted((small_corpus / "groups" / "motions_processed").glob("person*")):
         for scene in person.glob("*.npy"):

@@ -86,6 +86,7 @@ std::string CorpusStats::to_json() const {
   j["interactions"] = interactions;
   j["group_activities"] = group_activities;
   j["splits"] = split_sizes;
+  j["captions_version"] = captions_version;
   return j.dump(2) + "\n";
 }
 

@@ -92,7 +92,13 @@ struct CorpusOptions {
   std::function<void(const CorpusProgress&)> progress;
 };
 
+// The caption set that synthesize_corpus writes, recorded in stats.json. Bump it whenever a
+// caption string changes, so that a training recipe can tell a corpus with older captions
+// (whose motions may be byte for byte the same) from a current one.
+constexpr int kCaptionsVersion = 2;
+
 struct CorpusStats {
+  int captions_version = kCaptionsVersion;
   int singles = 0, pairs = 0, groups = 0, train_groups = 0;
   long single_frames = 0, pair_frames = 0, group_frames = 0;
   std::map<std::string, int> actions;       // action -> clips containing it

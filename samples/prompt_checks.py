@@ -7,7 +7,7 @@ the pelvis, shaking hands brings two right hands together, a third person
 walks up to a pair and raises a hand; people keep apart and stay on the
 ground.
 
-    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--set checks|paraphrases|heldout|heldout2]
+    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--set checks|paraphrases|heldout|heldout2|heldout3]
         [--json out.json] [--no-keep-apart] [--no-solve]
 
 Prints one line per prompt and check with the pass rate over seeds.
@@ -273,7 +273,62 @@ HELDOUT2 = [
         ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
         APART]),
 ]
-SETS = {"checks": CASES, "paraphrases": PARAPHRASES, "heldout": HELDOUT, "heldout2": HELDOUT2}
+# Short commands and fragments, as typed in a hurry, written by someone who had not seen the corpus's captions (--set heldout3).
+HELDOUT3 = [
+    # walking / running forward
+    ("walk forward a few steps", 1, 5, [moves_forward(1.0)]),
+    ("SPRINT straight ahead", 1, 5, [moves_forward(1.5)]),
+    ("jogs forward, steady pace", 1, 5, [moves_forward(1.5)]),
+    # walking backwards
+    ("backwards walk, slow", 1, 5, [
+        MOVES_BACKWARD]),
+    ("Back up!", 1, 4, [
+        MOVES_BACKWARD]),
+    # jumping
+    ("hop in place", 1, 4, [RISES]),
+    ("big jump up, both feet", 1, 4, [RISES]),
+    ("jumps up, lands, jumps again", 1, 5, [RISES]),
+    # sitting down on the floor
+    ("sit on the ground", 1, 6, [SITS]),
+    ("sitting down, floor", 1, 6, [SITS]),
+    ("Stand, then sit down on the ground.", 1, 6, [SITS]),
+    # waving a named hand
+    ("Wave, right hand!", 1, 4, [
+        raises_hand("right"),
+        hand_higher("right")]),
+    ("waves with left hand", 1, 4, [raises_hand("left")]),
+    ("raise left arm + wave", 1, 4, [
+        raises_hand("left"),
+        hand_higher("left")]),
+    ("walk forward, then wave right hand", 1, 6, [moves_forward(1.0), raises_hand("right")]),
+    # kicking with a named foot
+    ("right foot kick", 1, 4, [
+        lifts_ankle("right"),
+        ankle_higher("right")]),
+    ("front kick - left foot", 1, 4, [
+        lifts_ankle("left"),
+        ankle_higher("left")]),
+    ("kicks with right leg, then walks back", 1, 5, [lifts_ankle("right"), MOVES_BACKWARD]),
+    # two people shaking hands
+    ("handshake, 2 people", 2, 5, [HANDS_MEET, APART]),
+    ("two guys shaking hands!", 2, 5, [HANDS_MEET, APART]),
+    # walking together / a small group
+    ("pair walking fwd, shoulder to shoulder", 2, 6, [APART, moves_forward(1.0)]),
+    ("small group of 3, standing idle", 3, 5, [APART]),
+    # a third person walks up to two others
+    ("2 people chatting; 3rd walks up + waves", 3, 6, [
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        ("third: a hand above the shoulder > 15% of frames",
+         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        APART]),
+    ("npc A + B shake hands, C walks over and waves", 3, 6, [
+        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        ("third: a hand above the shoulder > 15% of frames",
+         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        APART]),
+]
+SETS = {"checks": CASES, "paraphrases": PARAPHRASES, "heldout": HELDOUT, "heldout2": HELDOUT2, "heldout3": HELDOUT3}
 GROUND = ("feet on the ground (median lowest foot joint in [-3, 10] cm)",
           lambda a: (min(ground_offset(x) for x in a), all(-0.03 <= ground_offset(x) <= 0.10 for x in a)))
 

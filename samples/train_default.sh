@@ -41,11 +41,18 @@ mkdir -p "$work"
 # A corpus of an earlier recipe lacks the train groups or has older captions
 # (stats.json's captions_version, kCaptionsVersion in core/include/umf/core/choreography.h);
 # its motions are byte for byte what this command writes. The VAE stages read
-# only motions, so their checkpoints stay valid; the flows read the captions and
-# start again.
+# only motions, so their checkpoints stay valid; the flows read the captions, so
+# a model and checkpoint made on older captions are set aside (*-old-captions)
+# and the flows start again.
+captions='"captions_version": 2'
 if [ ! -f "$work/corpus/stats.json" ] || [ ! -s "$work/corpus/groups/split/train.txt" ] ||
-  ! grep -q '"captions_version": 2' "$work/corpus/stats.json"; then
-  rm -rf "$work/corpus" "$work/train-flows" "$work/umf-default.umf"
+  ! grep -q "$captions" "$work/corpus/stats.json"; then
+  if [ -f "$work/corpus/stats.json" ] && ! grep -q "$captions" "$work/corpus/stats.json"; then
+    for old in "$work/train-flows" "$work/umf-default.umf"; do
+      if [ -e "$old" ]; then rm -rf "$old-old-captions"; mv "$old" "$old-old-captions"; fi
+    done
+  fi
+  rm -rf "$work/corpus"
   "$umf" data synth --out "$work/corpus" --seed 1 --singles 20000 --pairs 8000 --groups 200 --train-groups 1000 \
     --threads 2
 fi

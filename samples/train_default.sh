@@ -44,10 +44,11 @@ mkdir -p "$work"
 # only motions, so their checkpoints stay valid; the flows read the captions, so
 # a model and checkpoint made on older captions are set aside (*-old-captions)
 # and the flows start again.
-captions='"captions_version": 2'
-if [ ! -f "$work/corpus/stats.json" ] || [ ! -s "$work/corpus/groups/split/train.txt" ] ||
-  ! grep -q "$captions" "$work/corpus/stats.json"; then
-  if [ -f "$work/corpus/stats.json" ] && ! grep -q "$captions" "$work/corpus/stats.json"; then
+stats="$work/corpus/stats.json"
+old_captions=false
+if [ -f "$stats" ] && ! grep -q '"captions_version": 2' "$stats"; then old_captions=true; fi
+if [ ! -f "$stats" ] || [ ! -s "$work/corpus/groups/split/train.txt" ] || $old_captions; then
+  if $old_captions; then
     for old in "$work/train-flows" "$work/umf-default.umf"; do
       if [ -e "$old" ]; then rm -rf "$old-old-captions"; mv "$old" "$old-old-captions"; fi
     done

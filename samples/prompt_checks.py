@@ -7,7 +7,7 @@ the pelvis, shaking hands brings two right hands together, a third person
 walks up to a pair and raises a hand; people keep apart and stay on the
 ground.
 
-    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--set checks|paraphrases|heldout|heldout2|heldout3]
+    python3 samples/prompt_checks.py --model samples/models/umf-default.umf [--seeds 3] [--set checks|paraphrases|heldout|heldout2|heldout3|heldout4]
         [--json out.json] [--no-keep-apart] [--no-solve]
 
 Prints one line per prompt and check with the pass rate over seeds.
@@ -328,7 +328,71 @@ HELDOUT3 = [
          lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
         APART]),
 ]
-SETS = {"checks": CASES, "paraphrases": PARAPHRASES, "heldout": HELDOUT, "heldout2": HELDOUT2, "heldout3": HELDOUT3}
+# A fourth such set, written without seeing the corpus's captions, weighted toward scenes with several people:
+# handshakes, pairs walking, a newcomer who comes up to two others and waves, and groups (--set heldout4).
+HELDOUT4 = [
+    # one person: walking / running forward, backing up
+    ("Character walks forward at a brisk pace, eyes straight ahead.", 1, 5, [moves_forward(1.0)]),
+    ("run forward fast like something is chasing you", 1, 5, [moves_forward(1.5)]),
+    ("a cautious hiker takes several steps backward away from the cliff edge", 1, 5, [
+        MOVES_BACKWARD]),
+    # one person: jumping, sitting
+    ("crouch, then jump straight up as high as possible", 1, 4, [RISES]),
+    ("sits down on the floor and hugs his knees", 1, 6, [SITS]),
+    # one person: raising / waving a named hand
+    ("friendly greeting wave, right hand", 1, 4, [
+        raises_hand("right"),
+        hand_higher("right")]),
+    ("A woman spots someone far away and waves to them with her left hand.", 1, 4, [
+        raises_hand("left"),
+        hand_higher("left")]),
+    ("shopkeeper NPC walks up to the counter and raises his right hand to get attention", 1, 6, [
+        moves_forward(1.0),
+        raises_hand("right")]),
+    # two people shaking hands
+    ("Two old friends bump into each other on the street and shake hands warmly.", 2, 5, [HANDS_MEET, APART]),
+    ("handshake between coach and player", 2, 5, [HANDS_MEET, APART]),
+    ("two strangers introduce themselves with a handshake", 2, 5, [HANDS_MEET, APART]),
+    ("formal greeting, 2 characters shake hands", 2, 5, [HANDS_MEET, APART]),
+    ("after the final whistle the two rival strikers reluctantly shake hands", 2, 5, [HANDS_MEET, APART]),
+    # two people walking together
+    ("two friends walk down the hallway together, chatting", 2, 6, [APART, moves_forward(1.0)]),
+    ("Mother and son walking forward side by side.", 2, 6, [APART, moves_forward(1.0)]),
+    ("2 guards on patrol, walking forward next to each other", 2, 6, [APART, moves_forward(1.0)]),
+    # two people do something, a third comes up and waves
+    ("two kids are playing together when their dad walks up and waves", 3, 6, [
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        ("third: a hand above the shoulder > 15% of frames",
+         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        APART]),
+    ("the two players shake hands; then the referee jogs over and raises a hand", 3, 6, [
+        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        ("third: a hand above the shoulder > 15% of frames",
+         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        APART]),
+    ("While two people stand talking, a latecomer hurries toward them, waving hello.", 3, 6, [
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        ("third: a hand above the shoulder > 15% of frames",
+         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        APART]),
+    ("2 npcs shaking hands, 3rd npc approaches from behind and waves", 3, 6, [
+        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        ("third: a hand above the shoulder > 15% of frames",
+         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        APART]),
+    ("Two colleagues chat by the coffee machine. Their manager strolls over and gives them a wave.", 3, 6, [
+        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        ("third: a hand above the shoulder > 15% of frames",
+         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        APART]),
+    # groups of 4-8 standing or walking
+    ("a crowd of seven people standing around waiting for the bus", 7, 5, [APART]),
+    ("group of 4 walking forward together", 4, 6, [APART, moves_forward(1.0)]),
+    ("Eight tourists stand in a loose cluster listening to their guide.", 8, 5, [APART]),
+]
+SETS = {"checks": CASES, "paraphrases": PARAPHRASES, "heldout": HELDOUT, "heldout2": HELDOUT2, "heldout3": HELDOUT3, "heldout4": HELDOUT4}
 GROUND = ("feet on the ground (median lowest foot joint in [-3, 10] cm)",
           lambda a: (min(ground_offset(x) for x in a), all(-0.03 <= ground_offset(x) <= 0.10 for x in a)))
 

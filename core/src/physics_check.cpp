@@ -63,8 +63,9 @@ ClipPhysics measure_clip_physics(const MotionClip& clip) {
       for (size_t a = 0; a < people.size(); ++a)
         for (size_t b = a + 1; b < people.size(); ++b) {
           deepest = std::max(deepest, capsule_overlap(people[a].frames[t], people[b].frames[t]));
-          out.closest_trunk_gap_m =
-              std::min(out.closest_trunk_gap_m, trunk_gap(people[a].frames[t], people[b].frames[t]));
+          const double gap = trunk_gap(people[a].frames[t], people[b].frames[t]);
+          out.closest_trunk_gap_m = std::min(out.closest_trunk_gap_m, gap);
+          if (b >= 2) out.closest_later_gap_m = std::min(out.closest_later_gap_m, gap);
         }
       out.interpenetration_sum_m += deepest;
       out.interpenetration_max_m = std::max(out.interpenetration_max_m, deepest);
@@ -127,15 +128,24 @@ PhysicsReport summarize_physics(const std::vector<MotionClip>& clips, int thread
   r.interpenetration_mean_m = inter_frames > 0 ? inter / inter_frames : 0.0;
   r.deep_contact_fraction = inter_frames > 0 ? static_cast<double>(deep) / inter_frames : 0.0;
   r.jerk_mean = jerk_n > 0 ? jerk / jerk_n : 0.0;
-  std::vector<double> gaps;
-  for (const auto& c : per_clip)
+  std::vector<double> gaps, later_gaps;
+  for (const auto& c : per_clip) {
     if (std::isfinite(c.closest_trunk_gap_m)) gaps.push_back(c.closest_trunk_gap_m);
+    if (std::isfinite(c.closest_later_gap_m)) later_gaps.push_back(c.closest_later_gap_m);
+  }
+  auto quantile = [](std::vector<double>& v, double q) {
+    std::sort(v.begin(), v.end());
+    return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1))];
+  };
   r.multi_person_clips = static_cast<int>(gaps.size());
   if (!gaps.empty()) {
-    std::sort(gaps.begin(), gaps.end());
-    auto quantile = [&](double q) { return gaps[static_cast<size_t>(q * static_cast<double>(gaps.size() - 1))]; };
-    r.trunk_gap_p5_m = quantile(0.05);
-    r.trunk_gap_median_m = quantile(0.5);
+    r.trunk_gap_p5_m = quantile(gaps, 0.05);
+    r.trunk_gap_median_m = quantile(gaps, 0.5);
+  }
+  r.group_clips = static_cast<int>(later_gaps.size());
+  if (!later_gaps.empty()) {
+    r.later_gap_min_m = quantile(later_gaps, 0.0);
+    r.later_gap_p1_m = quantile(later_gaps, 0.01);
   }
   return r;
 }
@@ -178,6 +188,9 @@ std::string PhysicsReport::to_json() const {
                       {"multi_person_clips", multi_person_clips},
                       {"closest_trunk_gap_p5_cm", trunk_gap_p5_m * 1e2},
                       {"closest_trunk_gap_median_cm", trunk_gap_median_m * 1e2},
+                      {"group_clips", group_clips},
+                      {"closest_later_gap_min_cm", later_gap_min_m * 1e2},
+                      {"closest_later_gap_p1_cm", later_gap_p1_m * 1e2},
                       {"jerk_mean_m_per_s3", jerk_mean}};
   return j.dump(2);
 }
@@ -199,6 +212,11 @@ std::string PhysicsReport::to_table() const {
   if (multi_person_clips > 0) {
     std::snprintf(buf, sizeof buf, "  closest trunk gap per scene  5%% of scenes under %.1f cm   median %.1f cm\n",
                   trunk_gap_p5_m * 1e2, trunk_gap_median_m * 1e2);
+    table += buf;
+  }
+  if (group_clips > 0) {
+    std::snprintf(buf, sizeof buf, "  closest gap to a third or later person  least %.1f cm   1%% of scenes under %.1f cm\n",
+                  later_gap_min_m * 1e2, later_gap_p1_m * 1e2);
     table += buf;
   }
   return table;

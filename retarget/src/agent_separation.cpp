@@ -174,14 +174,18 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
     double worst_overlap = 0.0, worst_intrusion = 0.0;  // into the bodies, and into the clearance
     for (int a = 0; a < N; ++a)
       for (int b = a + 1; b < N; ++b) {
+        // The first two share the push; a later agent b takes all of it.
+        const bool later = b >= 2;
+        const float clearance = later ? std::max(o.clearance_m, o.later_agent_clearance_m) : o.clearance_m;
+        const float share_a = later ? 0.0f : 0.5f;
         for (int t = 0; t < T; ++t) {
           contacts[t] = Contact{};
           glm::vec2 pa = glm::vec2(pose(a, t)[0].x, pose(a, t)[0].z) + shift[a][t];
           glm::vec2 pb = glm::vec2(pose(b, t)[0].x, pose(b, t)[0].z) + shift[b][t];
-          if (glm::length(pb - pa) > reach[a][t] + reach[b][t] + o.clearance_m) continue;
-          contacts[t] = deepest_contact(segments[a][t], shift[a][t], segments[b][t], shift[b][t], o.clearance_m);
+          if (glm::length(pb - pa) > reach[a][t] + reach[b][t] + clearance) continue;
+          contacts[t] = deepest_contact(segments[a][t], shift[a][t], segments[b][t], shift[b][t], clearance);
           worst_intrusion = std::max(worst_intrusion, static_cast<double>(contacts[t].depth));
-          worst_overlap = std::max(worst_overlap, static_cast<double>(contacts[t].depth - o.clearance_m));
+          worst_overlap = std::max(worst_overlap, static_cast<double>(contacts[t].depth - clearance));
         }
         // One direction per stretch of contact: someone walking through
         // another is pushed to one side for the whole encounter, not back
@@ -207,8 +211,8 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
           }
           dir = glm::normalize(dir);
           for (int t = first; t < end; ++t) {
-            push[a][t] -= 0.5f * contacts[t].depth * dir;
-            push[b][t] += 0.5f * contacts[t].depth * dir;
+            push[a][t] -= share_a * contacts[t].depth * dir;
+            push[b][t] += (1.0f - share_a) * contacts[t].depth * dir;
           }
           first = end;
         }

@@ -202,6 +202,30 @@ TEST(AgentSeparation, PeopleCloserThanTheClearanceAreMovedToIt) {
   for (int t = 0; t < hug.num_frames(); ++t) EXPECT_EQ(kept.agents[1].joints.frames[t], hug.agents[1].joints.frames[t]);
 }
 
+// A third person who stands at a hug's distance from the first of a touching
+// pair is moved to the later-agent clearance, alone: the pair, and their
+// contact, stay exactly as generated.
+TEST(AgentSeparation, ALaterPersonKeepsTheWiderClearanceAndMovesAlone) {
+  const SeparationOptions o;
+  Scene scene = face_to_face(0.35f);  // the first two, close as a hug
+  scene.agents.push_back(walker(20, [](int) { return glm::vec2(0.55f, 0.0f); }));  // 10 cm beside the first
+  const double pair_gap = trunk_gap(scene.agents[0].joints.frames[0], scene.agents[1].joints.frames[0]);
+  const double third_gap = trunk_gap(scene.agents[0].joints.frames[0], scene.agents[2].joints.frames[0]);
+  ASSERT_GT(pair_gap, o.clearance_m);
+  ASSERT_GT(third_gap, o.clearance_m);
+  ASSERT_LT(third_gap, o.later_agent_clearance_m - o.tolerance_m);
+  Scene after = scene;
+  auto report = separate_agents(after, o);
+  EXPECT_TRUE(report.converged);
+  expect_rigid_horizontal_shift(scene, after);
+  for (int k : {0, 1})
+    for (int t = 0; t < scene.num_frames(); ++t) EXPECT_EQ(after.agents[k].joints.frames[t], scene.agents[k].joints.frames[t]);
+  for (int t = 0; t < after.num_frames(); ++t)
+    for (int k : {0, 1})
+      EXPECT_GE(trunk_gap(after.agents[k].joints.frames[t], after.agents[2].joints.frames[t]),
+                o.later_agent_clearance_m - o.tolerance_m - 1e-4) << k << " " << t;
+}
+
 // The gap is the overlap's negative where they overlap, and grows as one
 // person steps away from the other.
 TEST(AgentSeparation, TrunkGapIsMinusTheOverlapAndGrowsWithDistance) {

@@ -133,4 +133,17 @@ TEST(PhysicsCheck, ClosestTrunkGapPerSceneAndItsQuantiles) {
   EXPECT_NEAR(r.trunk_gap_p5_m, gap_at(0.6f), 1e-4);
   EXPECT_NE(r.to_table().find("closest trunk gap"), std::string::npos);
   EXPECT_NE(r.to_json().find("closest_trunk_gap_median_cm"), std::string::npos);
+  EXPECT_EQ(r.group_clips, 0);
+  EXPECT_EQ(r.to_table().find("third or later"), std::string::npos);
+
+  // Three people: the gap to the third counts, the first two's closer one does not.
+  MotionClip three = clip_of({moving_rest_body(10, [](int) { return 0.0f; }), moving_rest_body(10, [](int) { return 0.6f; }),
+                              moving_rest_body(10, [](int) { return 1.5f; })});
+  ClipPhysics c = measure_clip_physics(three);
+  EXPECT_NEAR(c.closest_trunk_gap_m, gap_at(0.6f), 1e-4);
+  EXPECT_NEAR(c.closest_later_gap_m, gap_at(0.9f), 1e-4);
+  PhysicsReport g = summarize_physics({three, pair_from(0.6f)}, 2);
+  EXPECT_EQ(g.group_clips, 1);
+  EXPECT_NEAR(g.later_gap_min_m, gap_at(0.9f), 1e-4);
+  EXPECT_NE(g.to_table().find("third or later"), std::string::npos);
 }

@@ -28,6 +28,10 @@ struct ClipPhysics {
   // Closest two people's trunk capsules come (trunk_gap, negative when they
   // overlap), over frames and pairs; infinite for one person.
   double closest_trunk_gap_m = std::numeric_limits<double>::infinity();
+  // The same, over the pairs that include someone after the first two
+  // people (what the generator's later-agent clearance is set by); infinite
+  // for fewer than three.
+  double closest_later_gap_m = std::numeric_limits<double>::infinity();
   double jerk_sum = 0;              // |d3p/dt3| in m/s^3 summed over joints and frames
   int jerk_samples = 0;
 };
@@ -57,6 +61,10 @@ struct PhysicsReport {
   // of each clip's closest trunk gap (what the generator's clearance is set by).
   int multi_person_clips = 0;
   double trunk_gap_p5_m = 0, trunk_gap_median_m = 0;
+  // Over the clips of three or more people, the least and the 1st percentile
+  // of each clip's closest gap between someone after the first two and anyone.
+  int group_clips = 0;
+  double later_gap_min_m = 0, later_gap_p1_m = 0;
   double jerk_mean = 0;                // m/s^3
 
   // Names the thresholds the data set exceeds (empty when it passes).

@@ -20,6 +20,14 @@ struct SeparationOptions {
   // `umf data check`), so it leaves the data's contact alone and stops
   // generated people from standing pressed together.
   float clearance_m = 0.05f;
+  // Least gap kept between anyone after the first two agents and everyone
+  // else. In the corpus's group scenes only the first two ever touch (a
+  // handshake the others walk up to); everyone after them stays 11 cm or more
+  // from everyone, and 20 cm or more in 99% of the scenes (`umf data check
+  // CORPUS/groups`). A model places those later people too close, so they
+  // keep 20 cm, and only the later of the two is moved: the people already
+  // placed, and their contact, stay as generated.
+  float later_agent_clearance_m = 0.20f;
   float smoothing_seconds = 0.25f; // sigma of the Gaussian the shifts are smoothed with over time (each
                                    // push first held for 2 sigma either side, so contacts get all of it)
   int max_iterations = 40;

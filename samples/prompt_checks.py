@@ -119,6 +119,12 @@ RISES = ("pelvis rises > 10 cm", lambda a: (pelvis_rise(a[0]), pelvis_rise(a[0])
 SITS = ("pelvis drops below 60%", lambda a: (pelvis_drop_ratio(a[0]), pelvis_drop_ratio(a[0]) < 0.6))
 APART = ("pelvises stay > 30 cm apart", lambda a: (min_pelvis_distance(a), min_pelvis_distance(a) > 0.3))
 HANDS_MEET = ("right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15))
+# Three-person scenes: a pair, and a newcomer who walks up to it and raises a hand.
+FIRST_TWO_HANDS_MEET = ("first two: " + HANDS_MEET[0], HANDS_MEET[1])
+THIRD_APPROACHES = ("third comes > 0.5 m closer to the first two",
+                    lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5))
+THIRD_RAISES_A_HAND = ("third: a hand above the shoulder > 15% of frames",
+                       lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15))
 
 
 # (prompt, agents, seconds, [(check name, function of agents -> (value, passed))])
@@ -142,10 +148,9 @@ CASES = [
         ("first person moves forward > 1 m", lambda a: (forward_travel(a[0]), forward_travel(a[0]) > 1.0))]),
     ("three people stand in a circle", 3, 5, [APART]),
     ("two people shake hands, then a third walks up and waves", 3, 6, [
-        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
-        ("third: a hand above the shoulder > 15% of frames",
-         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        FIRST_TWO_HANDS_MEET,
+        THIRD_APPROACHES,
+        THIRD_RAISES_A_HAND,
         APART]),
 ]
 
@@ -211,13 +216,12 @@ HELDOUT = [
     ("two boxers circle each other, sparring", 2, 5, [APART]),
     # a third person walks up to two others
     ("two coworkers are chatting when a third one walks over and waves at them", 3, 6, [
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
-        ("third: a hand above the shoulder > 15% of frames",
-         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        THIRD_APPROACHES,
+        THIRD_RAISES_A_HAND,
         APART]),
     ("after two men shake hands, a woman comes over to join them", 3, 6, [
-        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        FIRST_TWO_HANDS_MEET,
+        THIRD_APPROACHES,
         APART]),
 ]
 
@@ -264,13 +268,12 @@ HELDOUT2 = [
     ("six students cross the campus lawn as a group on their way to lecture", 6, 6, [APART, moves_forward(1.0)]),
     # a third person walks up to two others
     ("two neighbours are talking over the fence; a mail carrier approaches them and lifts a hand in greeting", 3, 6, [
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
-        ("third: a hand above the shoulder > 15% of frames",
-         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        THIRD_APPROACHES,
+        THIRD_RAISES_A_HAND,
         APART]),
     ("two traders shake on the bet, and afterwards a friend makes his way over to them", 3, 6, [
-        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
+        FIRST_TWO_HANDS_MEET,
+        THIRD_APPROACHES,
         APART]),
 ]
 # Short commands and fragments, as typed in a hurry, written by someone who had not seen the corpus's captions (--set heldout3).
@@ -317,15 +320,13 @@ HELDOUT3 = [
     ("small group of 3, standing idle", 3, 5, [APART]),
     # a third person walks up to two others
     ("2 people chatting; 3rd walks up + waves", 3, 6, [
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
-        ("third: a hand above the shoulder > 15% of frames",
-         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        THIRD_APPROACHES,
+        THIRD_RAISES_A_HAND,
         APART]),
     ("npc A + B shake hands, C walks over and waves", 3, 6, [
-        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
-        ("third: a hand above the shoulder > 15% of frames",
-         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        FIRST_TWO_HANDS_MEET,
+        THIRD_APPROACHES,
+        THIRD_RAISES_A_HAND,
         APART]),
 ]
 # A fourth such set, written without seeing the corpus's captions, weighted toward scenes with several people:
@@ -361,31 +362,26 @@ HELDOUT4 = [
     ("2 guards on patrol, walking forward next to each other", 2, 6, [APART, moves_forward(1.0)]),
     # two people do something, a third comes up and waves
     ("two kids are playing together when their dad walks up and waves", 3, 6, [
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
-        ("third: a hand above the shoulder > 15% of frames",
-         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        THIRD_APPROACHES,
+        THIRD_RAISES_A_HAND,
         APART]),
     ("the two players shake hands; then the referee jogs over and raises a hand", 3, 6, [
-        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
-        ("third: a hand above the shoulder > 15% of frames",
-         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        FIRST_TWO_HANDS_MEET,
+        THIRD_APPROACHES,
+        THIRD_RAISES_A_HAND,
         APART]),
     ("While two people stand talking, a latecomer hurries toward them, waving hello.", 3, 6, [
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
-        ("third: a hand above the shoulder > 15% of frames",
-         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        THIRD_APPROACHES,
+        THIRD_RAISES_A_HAND,
         APART]),
     ("2 npcs shaking hands, 3rd npc approaches from behind and waves", 3, 6, [
-        ("first two: right hands within 15 cm", lambda a: (right_hands_distance(a), right_hands_distance(a) < 0.15)),
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
-        ("third: a hand above the shoulder > 15% of frames",
-         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        FIRST_TWO_HANDS_MEET,
+        THIRD_APPROACHES,
+        THIRD_RAISES_A_HAND,
         APART]),
     ("Two colleagues chat by the coffee machine. Their manager strolls over and gives them a wave.", 3, 6, [
-        ("third comes > 0.5 m closer to the first two", lambda a: (approach_to_first_two(a), approach_to_first_two(a) > 0.5)),
-        ("third: a hand above the shoulder > 15% of frames",
-         lambda a: (either_hand_above_shoulder(a[2]), either_hand_above_shoulder(a[2]) > 0.15)),
+        THIRD_APPROACHES,
+        THIRD_RAISES_A_HAND,
         APART]),
     # groups of 4-8 standing or walking
     ("a crowd of seven people standing around waiting for the bus", 7, 5, [APART]),

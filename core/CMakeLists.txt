@@ -27,6 +27,7 @@ add_library(umf_model
   src/model/model_config.cpp
   src/model/vocabulary.cpp
   src/model/transformer.cpp
+  src/model/packed_linear.cpp
   src/model/text_encoder.cpp
   src/model/samplers.cpp
   src/model/pyramid_schedule.cpp
@@ -41,7 +42,9 @@ add_library(umf_model
   src/model/vae_check.cpp
 )
 target_include_directories(umf_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(umf_model PUBLIC umf_core ${TORCH_LIBRARIES})
+# oneDNN (libtorch's own, from Debian's libdnnl-dev) for the packed weights of generation.
+find_package(dnnl REQUIRED)
+target_link_libraries(umf_model PUBLIC umf_core ${TORCH_LIBRARIES} PRIVATE DNNL::dnnl)
 # Where `umf generate` finds the embedded default model when no --model is given.
 target_compile_definitions(umf_model PRIVATE UMF_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/samples/models/umf-default.umf")
 

@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build pkg-config
-  libtorch-dev libopenblas0-openmp
+  libtorch-dev libopenblas0-openmp libdnnl-dev
   pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
   libglm-dev libassimp-dev assimp-testmodels
   libgtest-dev libgmock-dev

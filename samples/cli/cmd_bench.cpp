@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <iostream>
 #include <vector>
 
@@ -33,6 +34,34 @@ struct BenchOptions {
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0.0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+}
+
+// Wall time of one generation and of its P-Flow part, the only part the
+// pyramid changes. P-Flow ends at its last field evaluation, which the
+// progress callback reports under the stage name "P-Flow".
+struct Timing {
+  double total = 0.0, pflow = 0.0;
+};
+
+Timing timed_generation(const std::function<void()>& generate, std::function<void(float, const std::string&)>& progress) {
+  const auto start = Clock::now();
+  auto pflow_end = start;
+  progress = [&](float, const std::string& stage) {
+    if (stage == "P-Flow") pflow_end = Clock::now();
+  };
+  generate();
+  const auto end = Clock::now();
+  progress = nullptr;
+  return {std::chrono::duration<double>(end - start).count(), std::chrono::duration<double>(pflow_end - start).count()};
+}
+
+Timing median_timing(const std::vector<Timing>& runs) {
+  std::vector<double> total, pflow;
+  for (const auto& r : runs) {
+    total.push_back(r.total);
+    pflow.push_back(r.pflow);
+  }
+  return {median(total), median(pflow)};
 }
 
 // FLOPs of a pre-norm transformer stack over n tokens (multiply-adds count 2).
@@ -104,9 +133,10 @@ void run_bench(const BenchOptions& o) {
   const UmfConfig config = load_model(path).metadata.config;
   const double frames = std::round(o.seconds * config.fps);
   const bool bf16 = o.precision == "bf16";
-  auto time_of = [&](int low, int high, int sflow, int agents, bool keep_apart = true) {
+  auto params_of = [&](int low, int high, int sflow, int agents, bool keep_apart = true, bool packed = true) {
     GenerateParams p = default_generate_params();
     p.bf16 = bf16;
+    p.packed_weights = packed;
     p.keep_apart = keep_apart;
     p.prompt = o.prompt;
     p.agents = agents;
@@ -114,15 +144,25 @@ void run_bench(const BenchOptions& o) {
     p.pflow_low_steps = low;
     p.pflow_high_steps = high;
     p.sflow_steps = sflow;
-    generator->generate(p);  // warm-up
-    std::vector<double> t;
-    for (int r = 0; r < o.repeats; ++r) {
-      p.seed = static_cast<uint64_t>(r);
-      auto t0 = Clock::now();
-      generator->generate(p);
-      t.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
-    }
-    return median(t);
+    return p;
+  };
+  // Settings compared with each other run in turn, one run of each per
+  // round, so that the machine's drift (it is shared) falls on all alike.
+  auto time_interleaved = [&](std::vector<GenerateParams> settings) {
+    for (auto& p : settings) generator->generate(p);  // warm-up
+    std::vector<std::vector<Timing>> runs(settings.size());
+    for (int r = 0; r < o.repeats; ++r)
+      for (size_t i = 0; i < settings.size(); ++i) {
+        GenerateParams& p = settings[i];
+        p.seed = static_cast<uint64_t>(r);
+        runs[i].push_back(timed_generation([&]() { generator->generate(p); }, p.progress));
+      }
+    std::vector<Timing> medians;
+    for (const auto& r : runs) medians.push_back(median_timing(r));
+    return medians;
+  };
+  auto time_of = [&](int low, int high, int sflow, int agents, bool keep_apart = true) {
+    return time_interleaved({params_of(low, high, sflow, agents, keep_apart)}).front();
   };
 
   const double machine = matmul_gflops();
@@ -145,46 +185,66 @@ void run_bench(const BenchOptions& o) {
     std::printf("\n");
   }
   std::printf("Step budgets, N = 2 (Table 4 of the paper)\n");
-  std::printf("  %-22s %10s %10s %10s %12s\n", "P-Flow low/high, S-Flow", "GFLOPs", "time (s)", "GFLOP/s", "vs 0/50/10");
+  std::printf("  %-22s %10s %10s %10s %12s %12s %12s\n", "P-Flow low/high, S-Flow", "GFLOPs", "time (s)", "GFLOP/s",
+              "vs 0/50/10", "P-Flow (s)", "vs 0/50");
   struct Budget {
     int low, high, sflow;
   };
   const std::vector<Budget> budgets = {{45, 5, 10}, {0, 50, 10}, {5, 5, 10}, {25, 25, 10}};
-  double full_time = 0.0;
-  std::vector<std::pair<Budget, double>> measured;
-  for (const auto& b : budgets) {
-    double t = time_of(b.low, b.high, b.sflow, 2);
-    if (b.low == 0) full_time = t;
-    measured.emplace_back(b, t);
-  }
-  for (const auto& [b, t] : measured) {
+  // The first two budgets again on libtorch's linear, which repacks every
+  // weight matrix on every product (what generation ran before packing).
+  std::vector<GenerateParams> settings;
+  for (const auto& b : budgets) settings.push_back(params_of(b.low, b.high, b.sflow, 2));
+  const bool compare_plain = !bf16;
+  if (compare_plain)
+    for (int i = 0; i < 2; ++i) settings.push_back(params_of(budgets[i].low, budgets[i].high, budgets[i].sflow, 2, true, false));
+  const std::vector<Timing> times = time_interleaved(settings);
+  const Timing full = times[1];
+  for (size_t i = 0; i < budgets.size(); ++i) {
+    const Budget& b = budgets[i];
+    const Timing& t = times[i];
     double gf = budget_flops(config, b.low, b.high, b.sflow, 2, frames) / 1e9;
     char name[32];
     std::snprintf(name, sizeof name, "%d/%d/%d", b.low, b.high, b.sflow);
-    std::printf("  %-22s %10.2f %10.3f %10.1f %11.2fx\n", name, gf, t, gf / t, full_time / t);
+    std::printf("  %-22s %10.2f %10.3f %10.1f %11.2fx %12.3f %11.2fx\n", name, gf, t.total, gf / t.total,
+                full.total / t.total, t.pflow, full.pflow / t.pflow);
   }
-  // The pyramid acts on P-Flow alone: N = 1 leaves out S-Flow's fixed 10 steps.
-  const double prior_pyramid = time_of(45, 5, 10, 1), prior_full = time_of(0, 50, 10, 1);
-  std::printf("  P-Flow only (N = 1): 45/5 %.3f s, 0/50 %.3f s, %.2fx\n", prior_pyramid, prior_full,
-              prior_full / prior_pyramid);
-  std::printf("\nAgents, budget 45/5/10\n  %-8s %10s %14s %10s\n", "N", "time (s)", "per extra (s)", "GFLOP/s");
+  if (compare_plain) {
+    const Timing &plain_pyramid = times[4], &plain_full = times[5];
+    std::printf("  on libtorch's linear: 45/5/10 %.3f s (P-Flow %.3f s), 0/50/10 %.3f s (P-Flow %.3f s); packed weights "
+                "%.2fx and %.2fx faster; P-Flow's pyramid %.2fx\n",
+                plain_pyramid.total, plain_pyramid.pflow, plain_full.total, plain_full.pflow,
+                plain_pyramid.total / times[0].total, plain_full.total / full.total,
+                plain_full.pflow / plain_pyramid.pflow);
+  }
+  // "P-Flow (s)" is the first person's sampling, the part the pyramid changes;
+  // S-Flow's 10 steps, the decode, the solve and keeping apart cost the same
+  // under every budget. N = 1 leaves out S-Flow altogether.
+  const std::vector<Timing> alone = time_interleaved({params_of(45, 5, 10, 1), params_of(0, 50, 10, 1)});
+  std::printf("  N = 1: 45/5 %.3f s, 0/50 %.3f s, %.2fx\n", alone[0].total, alone[1].total, alone[1].total / alone[0].total);
+  std::printf("\nAgents, budget 45/5/10\n  %-8s %10s %14s %10s %24s\n", "N", "time (s)", "per extra (s)", "GFLOP/s",
+              "libtorch's linear (s)");
   double t2 = 0.0, previous = 0.0;
   int previous_n = 0;
   for (int n : {1, 2, 4, 10}) {
     if (n > generator->info().max_agents) break;
-    double t = time_of(45, 5, 10, n);
-    if (n == 2) t2 = t;
-    double per_extra = previous_n > 0 ? (t - previous) / (n - previous_n) : 0.0;
+    std::vector<GenerateParams> settings = {params_of(45, 5, 10, n)};
+    if (compare_plain) settings.push_back(params_of(45, 5, 10, n, true, false));
+    const std::vector<Timing> t = time_interleaved(settings);
+    if (n == 2) t2 = t[0].total;
+    double per_extra = previous_n > 0 ? (t[0].total - previous) / (n - previous_n) : 0.0;
     double gf = budget_flops(config, 45, 5, 10, n, frames) / 1e9;
-    std::printf("  %-8d %10.3f %14.3f %10.1f\n", n, t, per_extra, gf / t);
-    previous = t;
+    std::printf("  %-8d %10.3f %14.3f %10.1f %24.3f\n", n, t[0].total, per_extra, gf / t[0].total,
+                compare_plain ? t[1].total : 0.0);
+    previous = t[0].total;
     previous_n = n;
   }
   if (t2 > 0.0) std::printf("\nN = 2 takes %.3f s (target 0.6 s)\n", t2);
   // Keeping people apart runs after the networks; its cost grows with the
   // number of close pairs, so it is shown at the largest N.
   const int most = std::min(10, generator->info().max_agents);
-  const double with_separation = time_of(45, 5, 10, most), without = time_of(45, 5, 10, most, false);
+  const std::vector<Timing> crowd = time_interleaved({params_of(45, 5, 10, most), params_of(45, 5, 10, most, false)});
+  const double with_separation = crowd[0].total, without = crowd[1].total;
   std::printf("N = %d: %.3f s, of which keeping people apart %.3f s (%.3f s with --no-keep-apart)\n", most,
               with_separation, with_separation - without, without);
 
@@ -192,31 +252,30 @@ void run_bench(const BenchOptions& o) {
   // scene a low-resolution step multiplies matrices of 14 rows, too small for
   // the BLAS to run near its peak; many scenes show the pyramid where the
   // step time follows the FLOPs.
-  auto batch_time = [&](int scenes, int low, int high) {
-    std::vector<GenerateParams> batch(static_cast<size_t>(scenes), default_generate_params());
-    for (auto& p : batch) {
-      p.bf16 = bf16;
-      p.prompt = o.prompt;
-      p.agents = 2;
-      p.seconds = o.seconds;
-      p.pflow_low_steps = low;
-      p.pflow_high_steps = high;
-    }
-    std::vector<double> t;
-    for (int r = 0; r < std::max(1, o.repeats / 2); ++r) {
-      auto t0 = Clock::now();
-      generator->generate_batch(batch);
-      t.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
-    }
-    return median(t);
+  // One pass of `scenes` scenes at each budget in turn per round.
+  auto batch_times = [&](int scenes, const std::vector<std::pair<int, int>>& pflow_budgets) {
+    std::vector<std::vector<Timing>> runs(pflow_budgets.size());
+    for (const auto& [low, high] : pflow_budgets)  // warm-up
+      generator->generate_batch(std::vector<GenerateParams>(static_cast<size_t>(scenes), params_of(low, high, 10, 2)));
+    for (int r = 0; r < std::max(1, o.repeats / 2); ++r)
+      for (size_t i = 0; i < pflow_budgets.size(); ++i) {
+        std::vector<GenerateParams> batch(static_cast<size_t>(scenes),
+                                          params_of(pflow_budgets[i].first, pflow_budgets[i].second, 10, 2));
+        runs[i].push_back(timed_generation([&]() { generator->generate_batch(batch); }, batch.front().progress));
+      }
+    std::vector<Timing> medians;
+    for (const auto& r : runs) medians.push_back(median_timing(r));
+    return medians;
   };
-  std::printf("\nScenes per pass, N = 2\n  %-8s %14s %14s %12s %14s %12s\n", "scenes", "45/5/10 (s)", "per scene (s)",
-              "vs one pass", "0/50/10 (s)", "pyramid");
-  const double single = t2 > 0.0 ? t2 : time_of(45, 5, 10, 2);
+  std::printf("\nScenes per pass, N = 2\n  %-8s %14s %14s %12s %14s %12s %16s\n", "scenes", "45/5/10 (s)",
+              "per scene (s)", "vs one pass", "0/50/10 (s)", "pyramid", "P-Flow pyramid");
+  const double single = t2 > 0.0 ? t2 : time_of(45, 5, 10, 2).total;
   for (int scenes : {8, 32}) {
-    const double pyramid = batch_time(scenes, 45, 5), full = batch_time(scenes, 0, 50);
-    std::printf("  %-8d %14.3f %14.3f %11.2fx %14.3f %11.2fx\n", scenes, pyramid, pyramid / scenes,
-                single / (pyramid / scenes), full, full / pyramid);
+    const std::vector<Timing> t = batch_times(scenes, {{45, 5}, {0, 50}});
+    const Timing &pyramid = t[0], &full_batch = t[1];
+    std::printf("  %-8d %14.3f %14.3f %11.2fx %14.3f %11.2fx %15.2fx\n", scenes, pyramid.total,
+                pyramid.total / scenes, single / (pyramid.total / scenes), full_batch.total,
+                full_batch.total / pyramid.total, full_batch.pflow / pyramid.pflow);
   }
 }
 

@@ -11,6 +11,7 @@
 #include "umf/core/error.h"
 #include "umf/model/flow_denoiser.h"
 #include "umf/model/motion_vae.h"
+#include "umf/model/packed_linear.h"
 #include "umf/model/pflow.h"
 #include "umf/model/sflow.h"
 #include "umf/model/text_encoder.h"
@@ -31,6 +32,7 @@ struct Seeded : ::testing::Test {
 using TextEncoderTest = Seeded;
 using MotionVaeTest = Seeded;
 using FlowTest = Seeded;
+using PackedLinearTest = Seeded;
 
 torch::Tensor ids_of(const Vocabulary& v, const std::vector<std::string>& prompts, int max_len) {
   std::vector<std::vector<int64_t>> ids;
@@ -505,4 +507,41 @@ TEST_F(FlowTest, TinySFlowLearnsAFixedOffsetReaction) {
   auto w = sflow->sample(prev, text->forward(ids.slice(0, 0, 8)), torch::ones({8}, torch::kLong), o);
   auto err = (w - prev.squeeze(1) - offset).abs().mean().item<double>();
   EXPECT_LT(err, 0.15 * offset.abs().mean().item<double>()) << "error " << err;
+}
+
+// Inside a scope, linear() runs on the weights packed for oneDNN and gives
+// libtorch's result up to rounding, for one row, a scene's 14 or 38, a batch's
+// hundreds, 3-d and non-contiguous inputs alike; outside a scope, while
+// gradients are recorded and under bf16 autocast it is libtorch's linear itself.
+TEST_F(PackedLinearTest, FollowsLibtorchsLinearAndOnlyInsideAScope) {
+  torch::nn::Linear layer(256, 768);
+  auto packed = PackedWeights::pack(*layer);
+  ASSERT_EQ(packed->size(), 1u);
+  torch::NoGradGuard no_grad;
+  for (const auto& x : {torch::randn({1, 256}), torch::randn({14, 256}), torch::randn({38, 256}),
+                        torch::randn({448, 256}), torch::randn({2, 19, 256}), torch::randn({256, 40}).t()}) {
+    const auto expected = layer->forward(x);
+    PackedWeightsScope scope(packed.get());
+    const auto y = linear(*layer, x);
+    ASSERT_EQ(y.sizes(), expected.sizes());
+    EXPECT_LT(max_abs_diff(y, expected), 1e-4 * expected.abs().max().item<double>()) << x.sizes();
+    EXPECT_TRUE(torch::equal(linear(*layer, x), y)) << "the same input, the same bytes";
+  }
+  const auto x = torch::randn({14, 256});
+  EXPECT_TRUE(torch::equal(linear(*layer, x), layer->forward(x))) << "outside a scope";
+  PackedWeightsScope scope(packed.get());
+  {
+    torch::AutoGradMode recording(true);
+    EXPECT_TRUE(torch::equal(linear(*layer, x), layer->forward(x))) << "while gradients are recorded";
+  }
+  {
+    PackedWeightsScope none(nullptr);
+    EXPECT_TRUE(torch::equal(linear(*layer, x), layer->forward(x))) << "in a scope without weights";
+  }
+  // The packed copy is taken on first use and kept: the layer's weights must
+  // not change afterwards (the Generator never trains its model).
+  const auto before = linear(*layer, x);
+  layer->weight.zero_();
+  EXPECT_TRUE(torch::equal(linear(*layer, x), before));
+  EXPECT_LT(max_abs_diff(layer->forward(x), layer->bias.expand({14, 768})), 1e-6);
 }

@@ -952,6 +952,54 @@ TEST_F(TrainerTest, GeneratorInBf16IsDeterministicAndFollowsFp32) {
   EXPECT_THROW(g->generate_batch(mixed), InvalidArgument);
 }
 
+// Generation runs its fp32 products on weights packed once (oneDNN); with
+// packed_weights false it runs libtorch's linear. The motion is the same up
+// to rounding, and each path gives the same bytes for the same seed.
+TEST_F(TrainerTest, GeneratorOnPackedWeightsFollowsLibtorchsLinear) {
+  auto g = Generator::load(model_path("straight"));
+  GenerateParams p = short_walk(3, 1.0f, 5);
+  p.solve_skeleton = false;
+  p.keep_apart = false;
+  Scene packed = g->generate(p), packed_again = g->generate(p);
+  p.packed_weights = false;
+  Scene plain = g->generate(p), plain_again = g->generate(p);
+  double largest = 0.0;
+  for (int a = 0; a < 3; ++a)
+    for (int t = 0; t < packed.num_frames(); ++t)
+      for (int j = 0; j < kNumJoints; ++j) {
+        ASSERT_EQ(packed_again.agents[a].joints.frames[t][j], packed.agents[a].joints.frames[t][j]);
+        ASSERT_EQ(plain_again.agents[a].joints.frames[t][j], plain.agents[a].joints.frames[t][j]);
+        largest = std::max(largest, double(glm::length(packed.agents[a].joints.frames[t][j] -
+                                                       plain.agents[a].joints.frames[t][j])));
+      }
+  std::printf("packed weights against libtorch's linear: largest joint difference %.2e m\n", largest);
+  EXPECT_LT(largest, 1e-4);
+  std::vector<GenerateParams> mixed(2, p);
+  mixed[1].packed_weights = true;
+  EXPECT_THROW(g->generate_batch(mixed), InvalidArgument);
+}
+
+// The same on the embedded default model, for the demo's three people with
+// the solve and the separation on: what `umf generate` writes.
+TEST(DefaultModel, PackedWeightsGiveTheDemoTheSameMotion) {
+  torch::set_num_threads(2);
+  auto g = Generator::load(default_model_path());
+  GenerateParams p = default_generate_params();
+  p.prompt = "two people shake hands, then a third walks up and waves";
+  p.agents = 3;
+  Scene packed = g->generate(p);
+  p.packed_weights = false;
+  Scene plain = g->generate(p);
+  double largest = 0.0;
+  for (int a = 0; a < 3; ++a)
+    for (int t = 0; t < packed.num_frames(); ++t)
+      for (int j = 0; j < kNumJoints; ++j)
+        largest = std::max(largest, double(glm::length(packed.agents[a].joints.frames[t][j] -
+                                                       plain.agents[a].joints.frames[t][j])));
+  std::printf("default model, demo: largest joint difference %.2e m\n", largest);
+  EXPECT_LT(largest, 1e-3);
+}
+
 TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {
   auto g = Generator::load(model_path("straight"));
   GenerateParams p = default_generate_params();

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "umf/model/packed_linear.h"
+
 namespace umf {
 
 FlowDenoiserOptions FlowDenoiserOptions::pflow(const UmfConfig& c) {
@@ -67,20 +69,20 @@ torch::Tensor FlowDenoiserImpl::forward(const torch::Tensor& z, const torch::Ten
   TORCH_CHECK(L <= options.text_max_len && cond.batch() == B, "flow denoiser: text condition does not fit");
   // prefix: [B, 3, w] = time, data set, pooled text
   auto prefix = torch::stack({time_mlp->forward(timestep_features(t, options.width)),
-                              dataset_embed->forward(dataset), pooled_proj->forward(cond.pooled)},
+                              dataset_embed->forward(dataset), linear(*pooled_proj, cond.pooled)},
                              1);
-  auto latent = latent_in->forward(z) + latent_pos[level].unsqueeze(0);             // [B, n, w]
+  auto latent = linear(*latent_in, z) + latent_pos[level].unsqueeze(0);             // [B, n, w]
   if (!options.text_tokens) {
     // Every token is real: no key mask is needed.
     auto seq = torch::cat({prefix + prefix_pos.unsqueeze(0), latent}, 1);           // [B, 3 + n, w]
-    return out->forward(stack->forward(seq, {}).slice(1, 3, 3 + n)).to(torch::kFloat);  // [B, n, r]
+    return linear(*out, stack->forward(seq, {}).slice(1, 3, 3 + n)).to(torch::kFloat);  // [B, n, r]
   }
   auto text = text_proj->forward(cond.tokens);                                      // [B, L, w]
   auto head = torch::cat({prefix, text}, 1) + prefix_pos.slice(0, 0, 3 + L).unsqueeze(0);
   auto seq = torch::cat({head, latent}, 1);                                         // [B, 3 + L + n, w]
   auto valid = torch::cat({torch::ones({B, 3}, torch::kBool), cond.valid, torch::ones({B, n}, torch::kBool)}, 1);
   seq = stack->forward(seq, valid);
-  return out->forward(seq.slice(1, 3 + L, 3 + L + n)).to(torch::kFloat);           // [B, n, r]
+  return linear(*out, seq.slice(1, 3 + L, 3 + L + n)).to(torch::kFloat);           // [B, n, r]
 }
 
 torch::Tensor FlowDenoiserImpl::guided(const torch::Tensor& z, const torch::Tensor& t, const torch::Tensor& dataset,

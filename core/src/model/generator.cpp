@@ -13,6 +13,7 @@
 #include "umf/model/bf16_autocast.h"
 #include "umf/model/latent_stats.h"
 #include "umf/model/model_file.h"
+#include "umf/model/packed_linear.h"
 #include "umf/retarget/agent_separation.h"
 #include "umf/retarget/foot_lock.h"
 #include "umf/retarget/kinematics.h"
@@ -41,6 +42,7 @@ class ModelGenerator : public Generator {
     if (static_cast<int>(latents_.mean.size()) != m_.metadata.config.latent_dim)
       throw DataError(path_, "latent statistics do not match the latent size");
     m_.model->eval();
+    packed_ = PackedWeights::pack(*m_.model);
   }
 
   ModelInfo info() const override {
@@ -72,7 +74,8 @@ class ModelGenerator : public Generator {
       validate(q, mi);
       if (q.agents != p.agents || q.pflow_low_steps != p.pflow_low_steps || q.pflow_high_steps != p.pflow_high_steps ||
           q.sflow_steps != p.sflow_steps || q.guidance != p.guidance ||
-          q.sflow_guidance != p.sflow_guidance || q.use_rk4 != p.use_rk4 || q.bf16 != p.bf16)
+          q.sflow_guidance != p.sflow_guidance || q.use_rk4 != p.use_rk4 || q.bf16 != p.bf16 ||
+          q.packed_weights != p.packed_weights)
         throw InvalidArgument(
             "a generation batch needs one agent count, step budget, guidance and precision for all its scenes");
     }
@@ -80,6 +83,7 @@ class ModelGenerator : public Generator {
     if (p.threads > 0) torch::set_num_threads(p.threads);
     torch::InferenceMode inference;
     Bf16Autocast autocast(p.bf16);
+    PackedWeightsScope packed(p.packed_weights && !p.bf16 ? packed_.get() : nullptr);
     auto gen = at::make_generator<at::CPUGeneratorImpl>(p.seed);
     const int64_t B = static_cast<int64_t>(batch.size());
 
@@ -253,6 +257,7 @@ class ModelGenerator : public Generator {
   LoadedModel m_;
   std::string path_;
   LatentStats latents_;
+  std::shared_ptr<PackedWeights> packed_;  // the model's Linear weights, packed once for generation
 };
 
 }  // namespace

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "umf/model/packed_linear.h"
+
 namespace umf {
 
 SelfAttentionImpl::SelfAttentionImpl(int width, int heads_, double dropout_) : heads(heads_), dropout(dropout_) {
@@ -12,7 +14,7 @@ SelfAttentionImpl::SelfAttentionImpl(int width, int heads_, double dropout_) : h
 torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& key_valid) {
   // x: [B, L, d] -> qkv: [3, B, H, L, d/H]
   const int64_t B = x.size(0), L = x.size(1), d = x.size(2), dh = d / heads;
-  auto q_k_v = qkv->forward(x).view({B, L, 3, heads, dh}).permute({2, 0, 3, 1, 4});
+  auto q_k_v = linear(*qkv, x).view({B, L, 3, heads, dh}).permute({2, 0, 3, 1, 4});
   auto q = q_k_v[0], k = q_k_v[1], v = q_k_v[2];
   // scores: [B, H, L, L]
   auto scores = torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(dh)));
@@ -23,7 +25,7 @@ torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Te
   if (dropout > 0.0 && is_training()) weights = torch::dropout(weights, dropout, true);
   // [B, H, L, dh] -> [B, L, d]
   auto y = torch::matmul(weights, v).transpose(1, 2).reshape({B, L, d});
-  return out->forward(y);
+  return linear(*out, y);
 }
 
 TransformerBlockImpl::TransformerBlockImpl(const TransformerOptions& o) : options(o) {
@@ -40,7 +42,7 @@ torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, const torch:
   // The residual stream and the layer norms stay fp32 when bf16 autocast
   // hands a block a projection's bf16 output.
   if (x.scalar_type() != torch::kFloat) return forward(x.to(torch::kFloat), key_valid);
-  auto feed = [&](const torch::Tensor& h) { return drop->forward(ff2->forward(torch::gelu(ff1->forward(h)))); };
+  auto feed = [&](const torch::Tensor& h) { return drop->forward(linear(*ff2, torch::gelu(linear(*ff1, h)))); };
   if (options.norm_first) {
     auto h = x + drop->forward(attn->forward(norm1->forward(x), key_valid));
     return h + feed(norm2->forward(h));
@@ -85,7 +87,7 @@ torch::Tensor SkipTransformerImpl::forward(torch::Tensor x, const torch::Tensor&
   }
   x = middle->forward(x, key_valid);
   for (size_t i = 0; i < out_blocks->size(); ++i) {
-    x = fuse[i]->as<torch::nn::Linear>()->forward(torch::cat({x, skips.back()}, -1));
+    x = linear(*fuse[i]->as<torch::nn::Linear>(), torch::cat({x, skips.back()}, -1));
     skips.pop_back();
     x = out_blocks[i]->as<TransformerBlock>()->forward(x, key_valid);
   }

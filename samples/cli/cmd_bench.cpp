@@ -224,19 +224,29 @@ void run_bench(const BenchOptions& o) {
   std::printf("  N = 1: 45/5 %.3f s, 0/50 %.3f s, %.2fx\n", alone[0].total, alone[1].total, alone[1].total / alone[0].total);
   std::printf("\nAgents, budget 45/5/10\n  %-8s %10s %14s %10s %24s\n", "N", "time (s)", "per extra (s)", "GFLOP/s",
               "libtorch's linear (s)");
+  // Every N (and its libtorch-linear twin) in one interleaved set: the
+  // per-person cost is a difference of these medians.
+  std::vector<int> agent_counts;
+  for (int n : {1, 2, 4, 10})
+    if (n <= generator->info().max_agents) agent_counts.push_back(n);
+  std::vector<GenerateParams> agent_settings;
+  for (int n : agent_counts) {
+    agent_settings.push_back(params_of(45, 5, 10, n));
+    if (compare_plain) agent_settings.push_back(params_of(45, 5, 10, n, true, false));
+  }
+  const std::vector<Timing> agent_times = time_interleaved(agent_settings);
+  const size_t per_count = compare_plain ? 2 : 1;
   double t2 = 0.0, previous = 0.0;
   int previous_n = 0;
-  for (int n : {1, 2, 4, 10}) {
-    if (n > generator->info().max_agents) break;
-    std::vector<GenerateParams> settings = {params_of(45, 5, 10, n)};
-    if (compare_plain) settings.push_back(params_of(45, 5, 10, n, true, false));
-    const std::vector<Timing> t = time_interleaved(settings);
-    if (n == 2) t2 = t[0].total;
-    double per_extra = previous_n > 0 ? (t[0].total - previous) / (n - previous_n) : 0.0;
+  for (size_t i = 0; i < agent_counts.size(); ++i) {
+    const int n = agent_counts[i];
+    const double t = agent_times[i * per_count].total;
+    if (n == 2) t2 = t;
+    double per_extra = previous_n > 0 ? (t - previous) / (n - previous_n) : 0.0;
     double gf = budget_flops(config, 45, 5, 10, n, frames) / 1e9;
-    std::printf("  %-8d %10.3f %14.3f %10.1f %24.3f\n", n, t[0].total, per_extra, gf / t[0].total,
-                compare_plain ? t[1].total : 0.0);
-    previous = t[0].total;
+    std::printf("  %-8d %10.3f %14.3f %10.1f %24.3f\n", n, t, per_extra, gf / t,
+                compare_plain ? agent_times[i * per_count + 1].total : 0.0);
+    previous = t;
     previous_n = n;
   }
   if (t2 > 0.0) std::printf("\nN = 2 takes %.3f s (target 0.6 s)\n", t2);

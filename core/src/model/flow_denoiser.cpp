@@ -68,9 +68,11 @@ torch::Tensor FlowDenoiserImpl::forward(const torch::Tensor& z, const torch::Ten
   TORCH_CHECK(n == latent_pos[level].size(0), "flow denoiser: ", n, " tokens at level ", level);
   TORCH_CHECK(L <= options.text_max_len && cond.batch() == B, "flow denoiser: text condition does not fit");
   // prefix: [B, 3, w] = time, data set, pooled text
-  auto prefix = torch::stack({time_mlp->forward(timestep_features(t, options.width)),
-                              dataset_embed->forward(dataset), linear(*pooled_proj, cond.pooled)},
-                             1);
+  // time_mlp is Linear, SiLU, Linear, run layer by layer so that both use the packed weights.
+  auto& time_in = *time_mlp->ptr(0)->as<torch::nn::Linear>();
+  auto& time_out = *time_mlp->ptr(2)->as<torch::nn::Linear>();
+  auto time = linear(time_out, torch::silu(linear(time_in, timestep_features(t, options.width))));
+  auto prefix = torch::stack({time, dataset_embed->forward(dataset), linear(*pooled_proj, cond.pooled)}, 1);
   auto latent = linear(*latent_in, z) + latent_pos[level].unsqueeze(0);             // [B, n, w]
   if (!options.text_tokens) {
     // Every token is real: no key mask is needed.

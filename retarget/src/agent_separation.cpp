@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <thread>
+#include <utility>
 
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
@@ -168,55 +170,90 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
   std::vector<std::vector<glm::vec2>> shift(static_cast<size_t>(N), std::vector<glm::vec2>(static_cast<size_t>(T), glm::vec2(0.0f)));
 
   auto pose = [&](int k, int t) -> const JointPositions& { return scene.agents[k].joints.frames[t]; };
-  std::vector<Contact> contacts(static_cast<size_t>(T));
+  struct Pair {
+    int a, b;
+    float clearance, share_a;
+  };
+  std::vector<Pair> pairs;
+  for (int a = 0; a < N; ++a)
+    for (int b = a + 1; b < N; ++b) {
+      // The first two share the push; a later agent b takes all of it.
+      const bool later = b >= 2;
+      pairs.push_back({a, b, later ? std::max(o.clearance_m, o.later_agent_clearance_m) : o.clearance_m,
+                       later ? 0.0f : 0.5f});
+    }
+  // Each pair's contacts over all frames, for the current shifts.
+  std::vector<std::vector<Contact>> pair_contacts(pairs.size(), std::vector<Contact>(static_cast<size_t>(T)));
+  auto find_contacts = [&](size_t index) {
+    const Pair& pair = pairs[index];
+    const int a = pair.a, b = pair.b;
+    std::vector<Contact>& contacts = pair_contacts[index];
+    for (int t = 0; t < T; ++t) {
+      contacts[t] = Contact{};
+      glm::vec2 pa = glm::vec2(pose(a, t)[0].x, pose(a, t)[0].z) + shift[a][t];
+      glm::vec2 pb = glm::vec2(pose(b, t)[0].x, pose(b, t)[0].z) + shift[b][t];
+      if (glm::length(pb - pa) > reach[a][t] + reach[b][t] + pair.clearance) continue;
+      contacts[t] = deepest_contact(segments[a][t], shift[a][t], segments[b][t], shift[b][t], pair.clearance);
+    }
+  };
+  // The pairs are independent within an iteration: their contacts are found
+  // on several threads (most of the time of a crowd), then applied in pair
+  // order on this one, so the result does not depend on the thread count.
+  const int hardware = static_cast<int>(std::thread::hardware_concurrency());
+  const int workers = std::clamp(o.threads > 0 ? o.threads : hardware, 1, static_cast<int>(pairs.size()));
+  auto find_all_contacts = [&]() {
+    auto stripe = [&](int worker) {
+      for (size_t index = static_cast<size_t>(worker); index < pairs.size(); index += static_cast<size_t>(workers))
+        find_contacts(index);
+    };
+    std::vector<std::thread> helpers;
+    for (int worker = 1; worker < workers; ++worker) helpers.emplace_back(stripe, worker);
+    stripe(0);
+    for (auto& helper : helpers) helper.join();
+  };
+
   for (int iteration = 0; iteration <= o.max_iterations; ++iteration) {
     std::vector<std::vector<glm::vec2>> push(static_cast<size_t>(N), std::vector<glm::vec2>(static_cast<size_t>(T), glm::vec2(0.0f)));
     double worst_overlap = 0.0, worst_intrusion = 0.0;  // into the bodies, and into the clearance
-    for (int a = 0; a < N; ++a)
-      for (int b = a + 1; b < N; ++b) {
-        // The first two share the push; a later agent b takes all of it.
-        const bool later = b >= 2;
-        const float clearance = later ? std::max(o.clearance_m, o.later_agent_clearance_m) : o.clearance_m;
-        const float share_a = later ? 0.0f : 0.5f;
-        for (int t = 0; t < T; ++t) {
-          contacts[t] = Contact{};
-          glm::vec2 pa = glm::vec2(pose(a, t)[0].x, pose(a, t)[0].z) + shift[a][t];
-          glm::vec2 pb = glm::vec2(pose(b, t)[0].x, pose(b, t)[0].z) + shift[b][t];
-          if (glm::length(pb - pa) > reach[a][t] + reach[b][t] + clearance) continue;
-          contacts[t] = deepest_contact(segments[a][t], shift[a][t], segments[b][t], shift[b][t], clearance);
-          worst_intrusion = std::max(worst_intrusion, static_cast<double>(contacts[t].depth));
-          worst_overlap = std::max(worst_overlap, static_cast<double>(contacts[t].depth - clearance));
-        }
-        // One direction per stretch of contact: someone walking through
-        // another is pushed to one side for the whole encounter, not back
-        // before it and forward after it (which smoothing would cancel).
-        for (int first = 0; first < T;) {
-          if (contacts[first].depth <= 0.0f) {
-            ++first;
-            continue;
-          }
-          int end = first;
-          glm::vec2 sum(0.0f);
-          while (end < T && contacts[end].depth > 0.0f) sum += contacts[end++].push;
-          glm::vec2 dir = sum;
-          if (glm::length(dir) < 0.1f) {
-            // Head-on: directions cancel. Step aside, perpendicular to the first contact's direction.
-            const glm::vec2 along = contacts[first].push;
-            dir = glm::vec2(-along.y, along.x);
-          }
-          if (glm::length(dir) < 1e-3f) {
-            // Coincident bodies: a fixed direction per pair keeps the result deterministic.
-            const float angle = 2.399963f * static_cast<float>(a * N + b);  // golden angle
-            dir = glm::vec2(std::cos(angle), std::sin(angle));
-          }
-          dir = glm::normalize(dir);
-          for (int t = first; t < end; ++t) {
-            push[a][t] -= share_a * contacts[t].depth * dir;
-            push[b][t] += (1.0f - share_a) * contacts[t].depth * dir;
-          }
-          first = end;
-        }
+    find_all_contacts();
+    for (size_t index = 0; index < pairs.size(); ++index) {
+      const int a = pairs[index].a, b = pairs[index].b;
+      const float share_a = pairs[index].share_a;
+      const std::vector<Contact>& contacts = pair_contacts[index];
+      for (int t = 0; t < T; ++t) {
+        worst_intrusion = std::max(worst_intrusion, static_cast<double>(contacts[t].depth));
+        worst_overlap = std::max(worst_overlap, static_cast<double>(contacts[t].depth - pairs[index].clearance));
       }
+      // One direction per stretch of contact: someone walking through
+      // another is pushed to one side for the whole encounter, not back
+      // before it and forward after it (which smoothing would cancel).
+      for (int first = 0; first < T;) {
+        if (contacts[first].depth <= 0.0f) {
+          ++first;
+          continue;
+        }
+        int end = first;
+        glm::vec2 sum(0.0f);
+        while (end < T && contacts[end].depth > 0.0f) sum += contacts[end++].push;
+        glm::vec2 dir = sum;
+        if (glm::length(dir) < 0.1f) {
+          // Head-on: directions cancel. Step aside, perpendicular to the first contact's direction.
+          const glm::vec2 along = contacts[first].push;
+          dir = glm::vec2(-along.y, along.x);
+        }
+        if (glm::length(dir) < 1e-3f) {
+          // Coincident bodies: a fixed direction per pair keeps the result deterministic.
+          const float angle = 2.399963f * static_cast<float>(a * N + b);  // golden angle
+          dir = glm::vec2(std::cos(angle), std::sin(angle));
+        }
+        dir = glm::normalize(dir);
+        for (int t = first; t < end; ++t) {
+          push[a][t] -= share_a * contacts[t].depth * dir;
+          push[b][t] += (1.0f - share_a) * contacts[t].depth * dir;
+        }
+        first = end;
+      }
+    }
     if (iteration == 0) report.overlap_before_m = worst_overlap;
     report.overlap_after_m = worst_overlap;
     report.iterations = iteration;

@@ -259,6 +259,36 @@ TEST(AgentSeparation, ABriefBrushConvergesInAFewIterations) {
   expect_rigid_horizontal_shift(before, after);
 }
 
+// Seven people crossing one spot at once: the pairs' contacts are found on
+// several threads, and the shifts are the same to the bit on one thread or
+// many.
+TEST(AgentSeparation, TheResultIsTheSameOnAnyNumberOfThreads) {
+  std::vector<AgentMotion> crowd;
+  for (int k = 0; k < 7; ++k) {
+    const float angle = 0.9f * static_cast<float>(k);
+    const glm::vec2 heading(std::cos(angle), std::sin(angle));
+    crowd.push_back(walker(60, [heading](int t) { return heading * (0.05f * static_cast<float>(t - 30)); }));
+  }
+  const Scene before = scene_of(crowd);
+  Scene reference = before;
+  SeparationOptions one_thread;
+  one_thread.threads = 1;
+  const SeparationReport expected = separate_agents(reference, one_thread);
+  EXPECT_GT(expected.iterations, 1);
+  EXPECT_GT(expected.largest_shift_m, 0.1);
+  for (int threads : {2, 3, 8, 0}) {
+    Scene s = before;
+    SeparationOptions o;
+    o.threads = threads;
+    const SeparationReport report = separate_agents(s, o);
+    EXPECT_EQ(report.iterations, expected.iterations) << threads;
+    EXPECT_EQ(report.overlap_after_m, expected.overlap_after_m) << threads;
+    for (size_t a = 0; a < s.agents.size(); ++a)
+      for (int t = 0; t < s.num_frames(); ++t)
+        ASSERT_EQ(s.agents[a].joints.frames[t], reference.agents[a].joints.frames[t]) << threads << " threads";
+  }
+}
+
 TEST(AgentSeparation, ScenesOfUnequalLengthAreRejected) {
   Scene bad = scene_of({walker(10, [](int) { return glm::vec2(0.0f); }), walker(8, [](int) { return glm::vec2(0.0f); })});
   EXPECT_THROW(separate_agents(bad), DataError);

@@ -32,6 +32,9 @@ struct SeparationOptions {
                                    // push first held for 2 sigma either side, so contacts get all of it)
   int max_iterations = 40;
   float tolerance_m = 0.005f;      // done once nobody comes closer than the clearance by more than this
+  // Threads that look for the pairs' contacts (0: one per core). The result
+  // is the same for any number.
+  int threads = 0;
 };
 
 struct SeparationReport {

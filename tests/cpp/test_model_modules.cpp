@@ -540,6 +540,7 @@ TEST_F(PackedLinearTest, FollowsLibtorchsLinearAndOnlyInsideAScope) {
   }
   // The packed copy is taken on first use and kept: the layer's weights must
   // not change afterwards (the Generator never trains its model).
+  EXPECT_THROW(linear(*layer, torch::randn({3, 100})), c10::Error) << "a wrong width fails as in libtorch";
   const auto before = linear(*layer, x);
   layer->weight.zero_();
   EXPECT_TRUE(torch::equal(linear(*layer, x), before));

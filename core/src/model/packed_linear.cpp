@@ -68,7 +68,12 @@ class PackedLinear {
     const dnnl::memory::desc any_weights({in_, out_}, dt::f32, tag::any);
     const auto desc = bias_.defined() ? dnnl::matmul::desc(plan.src, any_weights, plan.bias, plan.dst)
                                       : dnnl::matmul::desc(plan.src, any_weights, plan.dst);
-    const dnnl::matmul::primitive_desc pd(desc, cpu_engine());
+    dnnl::matmul::primitive_desc pd;
+    try {
+      pd = dnnl::matmul::primitive_desc(desc, cpu_engine());
+    } catch (const dnnl::error&) {
+      return plans_.emplace(rows, std::move(plan)).first->second;  // not fast: libtorch's linear
+    }
     // oneDNN's reference kernels are far slower than the BLAS: keep libtorch's linear then.
     plan.fast = std::string(pd.impl_info_str()).rfind("ref", 0) != 0;
     if (plan.fast) {
@@ -123,8 +128,8 @@ PackedWeightsScope::PackedWeightsScope(const PackedWeights* weights) : previous_
 PackedWeightsScope::~PackedWeightsScope() { active_weights = previous_; }
 
 torch::Tensor linear(torch::nn::LinearImpl& layer, const torch::Tensor& x) {
-  if (active_weights && x.numel() > 0 && x.scalar_type() == torch::kFloat && x.device().is_cpu() && !x.requires_grad() &&
-      !torch::GradMode::is_enabled() && !at::autocast::is_cpu_enabled())
+  if (active_weights && x.numel() > 0 && x.dim() >= 1 && x.size(-1) == layer.weight.size(1) && x.scalar_type() == torch::kFloat &&
+      x.device().is_cpu() && !x.requires_grad() && !torch::GradMode::is_enabled() && !at::autocast::is_cpu_enabled())
     if (const PackedLinear* packed = active_weights->find(&layer))
       if (auto y = packed->forward(x); y.defined()) return y;
   return layer.forward(x);

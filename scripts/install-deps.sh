@@ -3,9 +3,12 @@
 # installs what is missing. Must run as root (or through sudo).
 set -euo pipefail
 
+# libdnnl-dev is oneDNN, which generation uses for its packed weights; its
+# CMake package asks for OpenCL (Debian builds it with the GPU runtime), which
+# is only a recommendation of the package: hence ocl-icd-opencl-dev.
 packages=(
   build-essential cmake ninja-build pkg-config
-  libtorch-dev libopenblas0-openmp libdnnl-dev
+  libtorch-dev libopenblas0-openmp libdnnl-dev ocl-icd-opencl-dev
   pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
   libglm-dev libassimp-dev assimp-testmodels
   libgtest-dev libgmock-dev

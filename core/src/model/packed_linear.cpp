@@ -31,7 +31,8 @@ class PackedLinear {
         in_(weight.size(1)),
         out_(weight.size(0)) {}
 
-  // Undefined when oneDNN has only its reference code for this shape here.
+  // Undefined when oneDNN cannot run this shape here, or only with its slow
+  // reference code: the caller then uses libtorch's linear.
   torch::Tensor forward(const torch::Tensor& x) const {
     const Plan& plan = plan_for(x.numel() / in_);
     if (!plan.fast) return {};

@@ -147,19 +147,25 @@ void run_bench(const BenchOptions& o) {
     return p;
   };
   // Settings compared with each other run in turn, one run of each per
-  // round, so that the machine's drift (it is shared) falls on all alike.
-  auto time_interleaved = [&](std::vector<GenerateParams> settings) {
-    for (auto& p : settings) generator->generate(p);  // warm-up
+  // round, so that the machine's drift (it is shared) falls on all alike. A
+  // setting is one scene or a batch of scenes generated in one pass.
+  auto time_batches = [&](std::vector<std::vector<GenerateParams>> settings, int rounds) {
+    for (const auto& batch : settings) generator->generate_batch(batch);  // warm-up
     std::vector<std::vector<Timing>> runs(settings.size());
-    for (int r = 0; r < o.repeats; ++r)
+    for (int r = 0; r < rounds; ++r)
       for (size_t i = 0; i < settings.size(); ++i) {
-        GenerateParams& p = settings[i];
-        p.seed = static_cast<uint64_t>(r);
-        runs[i].push_back(timed_generation([&]() { generator->generate(p); }, p.progress));
+        std::vector<GenerateParams>& batch = settings[i];
+        batch.front().seed = static_cast<uint64_t>(r);
+        runs[i].push_back(timed_generation([&]() { generator->generate_batch(batch); }, batch.front().progress));
       }
     std::vector<Timing> medians;
     for (const auto& r : runs) medians.push_back(median_timing(r));
     return medians;
+  };
+  auto time_interleaved = [&](const std::vector<GenerateParams>& settings) {
+    std::vector<std::vector<GenerateParams>> single;
+    for (const auto& p : settings) single.push_back({p});
+    return time_batches(single, o.repeats);
   };
   auto time_of = [&](int low, int high, int sflow, int agents, bool keep_apart = true) {
     return time_interleaved({params_of(low, high, sflow, agents, keep_apart)}).front();
@@ -262,26 +268,14 @@ void run_bench(const BenchOptions& o) {
   // scene a low-resolution step multiplies matrices of 14 rows, too small for
   // the BLAS to run near its peak; many scenes show the pyramid where the
   // step time follows the FLOPs.
-  // One pass of `scenes` scenes at each budget in turn per round.
-  auto batch_times = [&](int scenes, const std::vector<std::pair<int, int>>& pflow_budgets) {
-    std::vector<std::vector<Timing>> runs(pflow_budgets.size());
-    for (const auto& [low, high] : pflow_budgets)  // warm-up
-      generator->generate_batch(std::vector<GenerateParams>(static_cast<size_t>(scenes), params_of(low, high, 10, 2)));
-    for (int r = 0; r < std::max(1, o.repeats / 2); ++r)
-      for (size_t i = 0; i < pflow_budgets.size(); ++i) {
-        std::vector<GenerateParams> batch(static_cast<size_t>(scenes),
-                                          params_of(pflow_budgets[i].first, pflow_budgets[i].second, 10, 2));
-        runs[i].push_back(timed_generation([&]() { generator->generate_batch(batch); }, batch.front().progress));
-      }
-    std::vector<Timing> medians;
-    for (const auto& r : runs) medians.push_back(median_timing(r));
-    return medians;
-  };
   std::printf("\nScenes per pass, N = 2\n  %-8s %14s %14s %12s %14s %12s %16s\n", "scenes", "45/5/10 (s)",
               "per scene (s)", "vs one pass", "0/50/10 (s)", "pyramid", "P-Flow pyramid");
   const double single = t2 > 0.0 ? t2 : time_of(45, 5, 10, 2).total;
   for (int scenes : {8, 32}) {
-    const std::vector<Timing> t = batch_times(scenes, {{45, 5}, {0, 50}});
+    const std::vector<Timing> t =
+        time_batches({std::vector<GenerateParams>(static_cast<size_t>(scenes), params_of(45, 5, 10, 2)),
+                      std::vector<GenerateParams>(static_cast<size_t>(scenes), params_of(0, 50, 10, 2))},
+                     std::max(1, o.repeats / 2));
     const Timing &pyramid = t[0], &full_batch = t[1];
     std::printf("  %-8d %14.3f %14.3f %11.2fx %14.3f %11.2fx %15.2fx\n", scenes, pyramid.total,
                 pyramid.total / scenes, single / (pyramid.total / scenes), full_batch.total,

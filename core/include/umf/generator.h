@@ -50,7 +50,7 @@ struct GenerateParams {
   // twice as fast on a CPU with avx512_bf16, the motion differing from fp32's
   // by rounding (docs/RESULTS.md). Still the same bytes for the same seed.
   bool bf16 = false;
-  // fp32 products on weights packed once when the model was loaded (oneDNN,
+  // fp32 products on weights packed once per model, on first use (oneDNN,
   // packed_linear.h): the same motion up to rounding, faster than libtorch's
   // linear, which repacks the weights on every product. false: libtorch's.
   bool packed_weights = true;

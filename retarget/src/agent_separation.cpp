@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <thread>
 #include <utility>
@@ -52,27 +53,44 @@ struct Contact {
 };
 
 // The deepest trunk contact between poses a and b, each shifted horizontally.
-// Bone pairs whose bounding spheres are apart by more than the clearance are
-// skipped: they cannot be the deepest contact of two touching bodies.
+// A bone pair's bounding spheres bound its depth from above (reach - |gap|):
+// pairs that cannot beat the deepest so far are skipped, and the pair with
+// the highest bound, usually the deepest, is measured first.
 Contact deepest_contact(const TrunkSegments& a, glm::vec2 shift_a, const TrunkSegments& b, glm::vec2 shift_b,
                         float clearance) {
+  constexpr size_t n = kTrunkBones.size();
   const glm::vec3 offset(shift_b.x - shift_a.x, 0.0f, shift_b.y - shift_a.y);  // b relative to a
-  Contact best;
-  best.depth = -1e9f;
-  glm::vec3 from{0.0f}, to{0.0f};
-  for (size_t i = 0; i < kTrunkBones.size(); ++i)
-    for (size_t j = 0; j < kTrunkBones.size(); ++j) {
+  std::array<float, n * n> bound;
+  size_t first = n * n;
+  float highest = -std::numeric_limits<float>::infinity();
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = 0; j < n; ++j) {
       const glm::vec3 gap = b.centre[j] + offset - a.centre[i];
-      const float reach = a.bound[i] + b.bound[j] + clearance;
-      if (glm::dot(gap, gap) > reach * reach) continue;
-      auto c = closest_points(a.start[i], a.end[i], b.start[j] + offset, b.end[j] + offset);
-      float depth = bone_radius(kTrunkBones[i]) + bone_radius(kTrunkBones[j]) + clearance - c.distance;
-      if (depth > best.depth) {
-        best.depth = depth;
-        from = c.on_p;
-        to = c.on_q;
+      bound[i * n + j] = a.bound[i] + b.bound[j] + clearance - glm::length(gap);
+      if (bound[i * n + j] > highest) {
+        highest = bound[i * n + j];
+        first = i * n + j;
       }
     }
+  Contact best;
+  best.depth = -1e9f;
+  // Bone pairs whose bounding spheres are apart by more than the clearance
+  // cannot be the deepest contact of two touching bodies.
+  if (highest < 0.0f) return best;
+  glm::vec3 from{0.0f}, to{0.0f};
+  auto measure = [&](size_t pair) {
+    const size_t i = pair / n, j = pair % n;
+    auto c = closest_points(a.start[i], a.end[i], b.start[j] + offset, b.end[j] + offset);
+    const float depth = bone_radius(kTrunkBones[i]) + bone_radius(kTrunkBones[j]) + clearance - c.distance;
+    if (depth > best.depth) {
+      best.depth = depth;
+      from = c.on_p;
+      to = c.on_q;
+    }
+  };
+  measure(first);
+  for (size_t pair = 0; pair < n * n; ++pair)
+    if (pair != first && bound[pair] >= 0.0f && bound[pair] > best.depth) measure(pair);
   glm::vec2 d(to.x - from.x, to.z - from.z);
   if (best.depth <= 0.0f) return best;
   if (glm::length(d) < 1e-3f) {
@@ -130,6 +148,77 @@ std::vector<glm::vec2> widened(const std::vector<glm::vec2>& x, int radius) {
   return out;
 }
 
+// Directions a person may step aside in, besides the contacts' own.
+constexpr int kStepDirections = 16;
+// Frames of a stretch of contact the direction is chosen on.
+constexpr int kSampledFrames = 8;
+// Another direction than the contacts' own is taken where it needs less than
+// this share of the own direction's move.
+constexpr float kOwnDirectionShare = 0.6f;
+// Iterations of local steps before a mover is moved as a whole instead.
+constexpr int kLocalIterations = 3;
+
+glm::vec2 step_direction(int k) {
+  const float angle = 2.0f * 3.14159265f * static_cast<float>(k) / static_cast<float>(kStepDirections);
+  return glm::vec2(std::cos(angle), std::sin(angle));
+}
+
+// How far along a direction a person must move before `depth(t, r)` (how
+// deep they come into anyone's clearance at frame t after moving r) is no
+// longer positive at any of `frames` frames; infinity past `farthest` (3 m at
+// most). A move of r changes every gap by at most r: a frame in contact by d
+// stays in contact for the next d, a frame clear by g stays clear for the
+// next g. So the move jumps past every contact known, and a frame is looked
+// at again only once a move could have changed its answer.
+float clearing_distance(int frames, const std::function<float(int, float)>& depth, float farthest = 3.0f) {
+  constexpr float kMargin = 0.002f;
+  farthest = std::min(farthest, 3.0f);
+  std::vector<float> clear_until(static_cast<size_t>(frames), -1.0f), blocked_until(static_cast<size_t>(frames), 0.0f);
+  float r = 0.0f;
+  for (int round = 0; round < 64 && r <= farthest; ++round) {
+    float next = r;
+    bool clear = true;
+    for (int t = 0; t < frames; ++t) {
+      if (r <= clear_until[t]) continue;
+      if (r >= blocked_until[t]) {
+        const float d = depth(t, r);
+        if (d <= 0.0f) {
+          clear_until[t] = r - d;
+          continue;
+        }
+        blocked_until[t] = r + d;
+      }
+      clear = false;
+      next = std::max(next, blocked_until[t]);
+    }
+    if (clear) return r;
+    r = next + kMargin;
+  }
+  return std::numeric_limits<float>::infinity();
+}
+
+// Calls fn(i) for i in [0, count) on up to `workers` threads, i on thread i % workers.
+void run_striped(int count, int workers, const std::function<void(int)>& fn) {
+  workers = std::clamp(workers, 1, std::max(1, count));
+  auto stripe = [&](int worker) {
+    for (int i = worker; i < count; i += workers) fn(i);
+  };
+  std::vector<std::thread> helpers;
+  for (int worker = 1; worker < workers; ++worker) helpers.emplace_back(stripe, worker);
+  stripe(0);
+  for (auto& helper : helpers) helper.join();
+}
+
+// run_striped for a search: each thread keeps its own bound (all starting at
+// `bound`), so that the least value found is the same on any number of threads.
+void run_striped_with_bound(int count, int workers, float bound, const std::function<void(int, float&)>& fn) {
+  workers = std::clamp(workers, 1, std::max(1, count));
+  std::vector<float> bounds(static_cast<size_t>(workers), bound);
+  run_striped(workers, workers, [&](int worker) {
+    for (int i = worker; i < count; i += workers) fn(i, bounds[static_cast<size_t>(worker)]);
+  });
+}
+
 }  // namespace
 
 double trunk_overlap(const JointPositions& a, const JointPositions& b) {
@@ -168,102 +257,195 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
       segments[k][t] = trunk_segments(scene.agents[k].joints.frames[t]);
     }
   std::vector<std::vector<glm::vec2>> shift(static_cast<size_t>(N), std::vector<glm::vec2>(static_cast<size_t>(T), glm::vec2(0.0f)));
+  const int workers = std::max(1, o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency()));
 
-  auto pose = [&](int k, int t) -> const JointPositions& { return scene.agents[k].joints.frames[t]; };
   struct Pair {
     int a, b;
-    float clearance, share_a;
+    float clearance;
   };
-  std::vector<Pair> pairs;
-  for (int a = 0; a < N; ++a)
-    for (int b = a + 1; b < N; ++b) {
-      // The first two share the push; a later agent b takes all of it.
-      const bool later = b >= 2;
-      pairs.push_back({a, b, later ? std::max(o.clearance_m, o.later_agent_clearance_m) : o.clearance_m,
-                       later ? 0.0f : 0.5f});
-    }
-  // Each pair's contacts over all frames, for the current shifts.
-  std::vector<std::vector<Contact>> pair_contacts(pairs.size(), std::vector<Contact>(static_cast<size_t>(T)));
-  auto find_contacts = [&](size_t index) {
-    const Pair& pair = pairs[index];
+  auto pair_of = [&](int a, int b) {
+    return Pair{a, b, b >= 2 ? std::max(o.clearance_m, o.later_agent_clearance_m) : o.clearance_m};
+  };
+  // The deepest contact of pair (a, b) at frame t, with b moved by `extra` beyond its shift.
+  auto contact_at = [&](const Pair& pair, int t, glm::vec2 extra) {
     const int a = pair.a, b = pair.b;
-    std::vector<Contact>& contacts = pair_contacts[index];
-    for (int t = 0; t < T; ++t) {
-      contacts[t] = Contact{};
-      glm::vec2 pa = glm::vec2(pose(a, t)[0].x, pose(a, t)[0].z) + shift[a][t];
-      glm::vec2 pb = glm::vec2(pose(b, t)[0].x, pose(b, t)[0].z) + shift[b][t];
-      if (glm::length(pb - pa) > reach[a][t] + reach[b][t] + pair.clearance) continue;
-      contacts[t] = deepest_contact(segments[a][t], shift[a][t], segments[b][t], shift[b][t], pair.clearance);
-    }
+    const glm::vec3& pa = scene.agents[a].joints.frames[t][0];
+    const glm::vec3& pb = scene.agents[b].joints.frames[t][0];
+    const glm::vec2 sb = shift[b][t] + extra;
+    const glm::vec2 apart = glm::vec2(pb.x, pb.z) + sb - glm::vec2(pa.x, pa.z) - shift[a][t];
+    if (glm::length(apart) > reach[a][t] + reach[b][t] + pair.clearance) return Contact{};
+    return deepest_contact(segments[a][t], shift[a][t], segments[b][t], sb, pair.clearance);
   };
-  // The pairs are independent within an iteration: their contacts are found
-  // on several threads (most of the time of a crowd), then applied in pair
-  // order on this one, so the result does not depend on the thread count.
-  const int hardware = static_cast<int>(std::thread::hardware_concurrency());
-  const int workers = std::clamp(o.threads > 0 ? o.threads : hardware, 1, static_cast<int>(pairs.size()));
-  auto find_all_contacts = [&]() {
-    auto stripe = [&](int worker) {
-      for (size_t index = static_cast<size_t>(worker); index < pairs.size(); index += static_cast<size_t>(workers))
-        find_contacts(index);
-    };
-    std::vector<std::thread> helpers;
-    for (int worker = 1; worker < workers; ++worker) helpers.emplace_back(stripe, worker);
-    stripe(0);
-    for (auto& helper : helpers) helper.join();
+  auto deepest_overlap = [&](const std::vector<Pair>& pairs) {
+    std::vector<float> worst(pairs.size(), 0.0f);
+    run_striped(static_cast<int>(pairs.size()), workers, [&](int index) {
+      for (int t = 0; t < T; ++t)
+        worst[index] = std::max(worst[index], contact_at(pairs[index], t, glm::vec2(0.0f)).depth - pairs[index].clearance);
+    });
+    return static_cast<double>(*std::max_element(worst.begin(), worst.end()));
   };
+  {
+    std::vector<Pair> all;
+    for (int a = 0; a < N; ++a)
+      for (int b = a + 1; b < N; ++b) all.push_back(pair_of(a, b));
+    report.overlap_before_m = deepest_overlap(all);
+  }
 
-  for (int iteration = 0; iteration <= o.max_iterations; ++iteration) {
-    std::vector<std::vector<glm::vec2>> push(static_cast<size_t>(N), std::vector<glm::vec2>(static_cast<size_t>(T), glm::vec2(0.0f)));
-    double worst_overlap = 0.0, worst_intrusion = 0.0;  // into the bodies, and into the clearance
-    find_all_contacts();
-    for (size_t index = 0; index < pairs.size(); ++index) {
-      const int a = pairs[index].a, b = pairs[index].b;
-      const float share_a = pairs[index].share_a;
-      const std::vector<Contact>& contacts = pair_contacts[index];
-      for (int t = 0; t < T; ++t) {
-        worst_intrusion = std::max(worst_intrusion, static_cast<double>(contacts[t].depth));
-        worst_overlap = std::max(worst_overlap, static_cast<double>(contacts[t].depth - pairs[index].clearance));
+  // People are placed in the order they were generated, as S-Flow made each
+  // one against those before it: the second against the first, the two
+  // sharing each move, then every later one alone against all before it,
+  // who stay where they are. (Moving everyone at once, a crowd never
+  // settled: people pushed out of one neighbour into another, back and forth.)
+  report.converged = true;
+  for (int mover = 1; mover < N; ++mover) {
+    std::vector<Pair> pairs;
+    for (int a = 0; a < mover; ++a) pairs.push_back(pair_of(a, mover));
+    // How deep the mover, moved by `extra`, comes into anyone's clearance at frame t.
+    auto depth_at = [&](int t, glm::vec2 extra) {
+      float depth = -std::numeric_limits<float>::infinity();
+      for (const Pair& pair : pairs) depth = std::max(depth, contact_at(pair, t, extra).depth);
+      return depth;
+    };
+    bool placed = false;
+    for (int iteration = 0; iteration <= o.max_iterations; ++iteration) {
+      // Each pair's contacts over all frames, for the current shifts, on several threads.
+      std::vector<std::vector<Contact>> contacts(pairs.size(), std::vector<Contact>(static_cast<size_t>(T)));
+      run_striped(static_cast<int>(pairs.size()), workers, [&](int index) {
+        for (int t = 0; t < T; ++t) contacts[index][t] = contact_at(pairs[index], t, glm::vec2(0.0f));
+      });
+      std::vector<float> depth(static_cast<size_t>(T), 0.0f);
+      std::vector<glm::vec2> normal(static_cast<size_t>(T), glm::vec2(0.0f));  // depth-weighted push directions
+      for (size_t index = 0; index < pairs.size(); ++index)
+        for (int t = 0; t < T; ++t) {
+          const Contact& c = contacts[index][t];
+          depth[t] = std::max(depth[t], c.depth);
+          if (c.depth > 0.0f) normal[t] += c.depth * c.push;
+        }
+      report.iterations = std::max(report.iterations, iteration);
+      // People closer than the clearance are pushed on, not only those who overlap.
+      placed = *std::max_element(depth.begin(), depth.end()) <= o.tolerance_m;
+      if (placed || iteration == o.max_iterations) break;
+      if (iteration == kLocalIterations) {
+        // Local steps have not placed the mover (inside a crowd, stepping
+        // out of one person into the next): it is moved instead by one offset
+        // for the whole clip, the shortest over the step directions that
+        // clears everyone at every frame. The local steps' mean move is tried
+        // first: often nearly the best, it lets the search give up early on
+        // every direction longer than it.
+        const std::vector<glm::vec2> stepped_mover = shift[mover], stepped_first = shift[0];
+        glm::vec2 mean_move(0.0f);
+        for (int t = 0; t < T; ++t) {
+          mean_move += shift[mover][t] - (mover == 1 ? shift[0][t] : glm::vec2(0.0f));
+          shift[mover][t] = glm::vec2(0.0f);
+          if (mover == 1) shift[0][t] = glm::vec2(0.0f);
+        }
+        std::vector<glm::vec2> candidates;
+        if (glm::length(mean_move) > 1e-4f) candidates.push_back(glm::normalize(mean_move));
+        for (int k = 0; k < kStepDirections; ++k) candidates.push_back(step_direction(k));
+        // Every other frame: what a frame between two clear ones still lacks, the local steps after it add.
+        auto whole_clip_distance = [&](const glm::vec2& direction, float farthest) {
+          return clearing_distance((T + 1) / 2, [&](int i, float r) { return depth_at(2 * i, r * direction); }, farthest);
+        };
+        std::vector<float> distances(candidates.size());
+        distances[0] = whole_clip_distance(candidates[0], 3.0f);
+        // Each thread gives up on a direction once it is longer than its best so far.
+        run_striped_with_bound(static_cast<int>(candidates.size()) - 1, workers, distances[0], [&](int k, float& best) {
+          distances[static_cast<size_t>(k + 1)] = whole_clip_distance(candidates[static_cast<size_t>(k + 1)], best);
+          best = std::min(best, distances[static_cast<size_t>(k + 1)]);
+        });
+        const size_t k = static_cast<size_t>(std::min_element(distances.begin(), distances.end()) - distances.begin());
+        const bool found = std::isfinite(distances[k]);
+        const glm::vec2 offset = found ? distances[k] * candidates[k] : glm::vec2(0.0f);
+        for (int t = 0; t < T; ++t) {
+          // Nothing clears within 3 m: the local steps go on from where they were.
+          shift[mover][t] = found ? (mover == 1 ? 0.5f : 1.0f) * offset : stepped_mover[t];
+          if (mover == 1) shift[0][t] = found ? -0.5f * offset : stepped_first[t];
+        }
+        continue;
       }
-      // One direction per stretch of contact: someone walking through
-      // another is pushed to one side for the whole encounter, not back
-      // before it and forward after it (which smoothing would cancel).
+
+      // Each stretch of contact gets one direction for all its frames:
+      // someone walking through another steps to one side for the whole
+      // encounter (pushed back before it and forward after it, smoothing
+      // would cancel the two). Each frame then moves along it as far as it
+      // needs.
+      std::vector<std::pair<int, int>> stretches;
       for (int first = 0; first < T;) {
-        if (contacts[first].depth <= 0.0f) {
+        if (depth[first] <= 0.0f) {
           ++first;
           continue;
         }
         int end = first;
-        glm::vec2 sum(0.0f);
-        while (end < T && contacts[end].depth > 0.0f) sum += contacts[end++].push;
-        glm::vec2 dir = sum;
-        if (glm::length(dir) < 0.1f) {
-          // Head-on: directions cancel. Step aside, perpendicular to the first contact's direction.
-          const glm::vec2 along = contacts[first].push;
-          dir = glm::vec2(-along.y, along.x);
-        }
-        if (glm::length(dir) < 1e-3f) {
-          // Coincident bodies: a fixed direction per pair keeps the result deterministic.
-          const float angle = 2.399963f * static_cast<float>(a * N + b);  // golden angle
-          dir = glm::vec2(std::cos(angle), std::sin(angle));
-        }
-        dir = glm::normalize(dir);
-        for (int t = first; t < end; ++t) {
-          push[a][t] -= share_a * contacts[t].depth * dir;
-          push[b][t] += (1.0f - share_a) * contacts[t].depth * dir;
-        }
+        while (end < T && depth[end] > 0.0f) ++end;
+        stretches.emplace_back(first, end);
         first = end;
       }
+      std::vector<glm::vec2> step(static_cast<size_t>(T), glm::vec2(0.0f));
+      run_striped(static_cast<int>(stretches.size()), workers, [&](int index) {
+        const auto [first, end] = stretches[static_cast<size_t>(index)];
+        // Directions are compared on a few of the stretch's frames: its
+        // deepest and up to kSampledFrames spread over it.
+        std::vector<int> sampled;
+        const int stride = std::max(1, (end - first) / kSampledFrames);
+        for (int t = first; t < end; t += stride) sampled.push_back(t);
+        sampled.push_back(static_cast<int>(std::max_element(depth.begin() + first, depth.begin() + end) - depth.begin()));
+        auto longest_move = [&](const glm::vec2& direction, float farthest) {
+          float longest = 0.0f;
+          for (size_t i = 0; i < sampled.size() && longest <= farthest; ++i)
+            longest = std::max(longest, clearing_distance(1, [&](int, float r) { return depth_at(sampled[i], r * direction); }, farthest));
+          return longest;
+        };
+        // The contacts' own direction keeps how the people stood (side by
+        // side stays side by side): away from each other, or, head-on, where
+        // the pushes cancel, perpendicular to the first. Another direction
+        // is taken only where it needs less than kOwnDirectionShare of that
+        // move: the own one runs into someone else.
+        glm::vec2 pushed(0.0f);
+        float total_depth = 0.0f;
+        for (int t = first; t < end; ++t) {
+          pushed += normal[t];
+          total_depth += depth[t];
+        }
+        glm::vec2 own(0.0f);
+        if (glm::length(pushed) >= 0.1f * total_depth) own = glm::normalize(pushed);
+        else if (glm::length(normal[first]) > 1e-6f) own = glm::normalize(glm::vec2(-normal[first].y, normal[first].x));
+        float best = std::numeric_limits<float>::infinity();
+        glm::vec2 best_direction(0.0f);
+        if (own != glm::vec2(0.0f)) {
+          best = longest_move(own, 3.0f);
+          best_direction = own;
+        }
+        // No direction clears a frame with less than its depth (a move of r
+        // changes a gap by at most r): when the own one needs little more,
+        // no other can beat it and the search is skipped.
+        float least_possible = 0.0f;
+        for (int t : sampled) least_possible = std::max(least_possible, depth[t]);
+        float other_bound = kOwnDirectionShare * best;
+        for (int k = 0; k < kStepDirections && other_bound > least_possible; ++k) {
+          const float longest = longest_move(step_direction(k), other_bound);
+          if (longest < other_bound) {
+            best = other_bound = longest;
+            best_direction = step_direction(k);
+          }
+        }
+        for (int t = first; t < end; ++t) {
+          const float distance = std::isfinite(best) ? clearing_distance(1, [&](int, float r) { return depth_at(t, r * best_direction); })
+                                                     : std::numeric_limits<float>::infinity();
+          // Nothing clears within reach: push out along the contacts' directions.
+          if (std::isfinite(distance)) step[t] = distance * best_direction;
+          else if (glm::length(normal[t]) > 1e-6f) step[t] = depth[t] * glm::normalize(normal[t]);
+        }
+      });
+      const auto smooth = smoothed(widened(step, static_cast<int>(std::ceil(2.0f * sigma_frames))), sigma_frames);
+      // The first two share each move; a later mover takes all of it.
+      const float own_share = mover == 1 ? 0.5f : 1.0f;
+      for (int t = 0; t < T; ++t) {
+        shift[mover][t] += own_share * smooth[t];
+        if (mover == 1) shift[0][t] -= 0.5f * smooth[t];
+      }
     }
-    if (iteration == 0) report.overlap_before_m = worst_overlap;
-    report.overlap_after_m = worst_overlap;
-    report.iterations = iteration;
-    // People closer than the clearance are pushed on, not only those who overlap.
-    report.converged = worst_intrusion <= o.tolerance_m;
-    if (report.converged || iteration == o.max_iterations) break;
-    for (int k = 0; k < N; ++k) {
-      auto smooth = smoothed(widened(push[k], static_cast<int>(std::ceil(2.0f * sigma_frames))), sigma_frames);
-      for (int t = 0; t < T; ++t) shift[k][t] += smooth[t];
-    }
+    report.overlap_after_m = std::max(report.overlap_after_m, deepest_overlap(pairs));
+    report.converged = report.converged && placed;
   }
 
   for (int k = 0; k < N; ++k)

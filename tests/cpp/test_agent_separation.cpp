@@ -289,6 +289,66 @@ TEST(AgentSeparation, TheResultIsTheSameOnAnyNumberOfThreads) {
   }
 }
 
+// Every pair keeps its clearance at every frame: 5 cm for the first two,
+// 20 cm between anyone later and everyone else.
+void expect_clearances_kept(const Scene& s, const SeparationOptions& o) {
+  for (size_t a = 0; a < s.agents.size(); ++a)
+    for (size_t b = a + 1; b < s.agents.size(); ++b) {
+      const double clearance = b >= 2 ? o.later_agent_clearance_m : o.clearance_m;
+      for (int t = 0; t < s.num_frames(); ++t)
+        ASSERT_GE(trunk_gap(s.agents[a].joints.frames[t], s.agents[b].joints.frames[t]), clearance - o.tolerance_m - 1e-4)
+            << a << " " << b << " frame " << t;
+    }
+}
+
+// Ten people milling about, all within a metre of one spot at once, each
+// walking its own way: each later one is placed against those before it,
+// and all end apart. Moving everyone at once, such crowds never settled
+// (40 iterations, ten pairs still too close).
+TEST(AgentSeparation, AMillingCrowdEndsApart) {
+  std::vector<AgentMotion> crowd;
+  for (int k = 0; k < 10; ++k) {
+    const float angle = 2.4f * static_cast<float>(k);
+    const glm::vec2 start = 0.5f * glm::vec2(std::cos(angle), std::sin(angle));
+    const glm::vec2 heading(std::cos(1.7f * angle), std::sin(1.7f * angle));
+    crowd.push_back(walker(100, [=](int t) { return start + heading * (0.02f * static_cast<float>(t - 50)); }));
+  }
+  const Scene before = scene_of(crowd);
+  Scene after = before;
+  const SeparationOptions o;
+  const SeparationReport report = separate_agents(after, o);
+  EXPECT_GT(report.overlap_before_m, 0.15);
+  EXPECT_TRUE(report.converged);
+  EXPECT_LE(report.overlap_after_m, 0.0);
+  expect_rigid_horizontal_shift(before, after);
+  expect_clearances_kept(after, o);
+  // Nobody is sent far: the crowd fits within a few metres.
+  EXPECT_LT(report.largest_shift_m, 2.5);
+}
+
+// A third person standing exactly between two others, with room for neither
+// side: pushed out of one into the other, it has to leave the line between
+// them instead.
+TEST(AgentSeparation, APersonSqueezedBetweenTwoStepsOutOfTheLine) {
+  Scene before = scene_of({walker(40, [](int) { return glm::vec2(-0.3f, 0.0f); }),
+                           walker(40, [](int) { return glm::vec2(0.3f, 0.0f); }),
+                           walker(40, [](int) { return glm::vec2(0.0f, 0.0f); })});
+  Scene after = before;
+  const SeparationOptions o;
+  const SeparationReport report = separate_agents(after, o);
+  EXPECT_TRUE(report.converged);
+  expect_rigid_horizontal_shift(before, after);
+  expect_clearances_kept(after, o);
+  // The two who were apart already stay where they were.
+  for (int k : {0, 1})
+    for (int t = 0; t < before.num_frames(); ++t) EXPECT_EQ(after.agents[k].joints.frames[t], before.agents[k].joints.frames[t]);
+  // Standing still, the third is moved by one offset, off the line (in Z).
+  const glm::vec3 moved = after.agents[2].joints.frames[0][0] - before.agents[2].joints.frames[0][0];
+  EXPECT_GT(std::abs(moved.z), 0.2f);
+  for (int t = 1; t < after.num_frames(); ++t)
+    EXPECT_LT(glm::length(after.agents[2].joints.frames[t][0] - before.agents[2].joints.frames[t][0] - moved), 0.01f) << t;
+}
+
 TEST(AgentSeparation, ScenesOfUnequalLengthAreRejected) {
   Scene bad = scene_of({walker(10, [](int) { return glm::vec2(0.0f); }), walker(8, [](int) { return glm::vec2(0.0f); })});
   EXPECT_THROW(separate_agents(bad), DataError);

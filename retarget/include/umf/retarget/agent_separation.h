@@ -8,6 +8,13 @@
 // pose and the bone lengths are unchanged. A shift that changes while a foot
 // is planted slides that foot; the solver's foot locking (foot_lock.h) pins
 // it again when rotations are solved for export.
+//
+// People are placed one after another, in the order they were generated: the
+// second against the first (the two share each move), every later one alone
+// against all placed before it. Each stretch of contact is resolved by a
+// step aside in one direction (the contacts' own unless it runs into someone
+// else); a person such steps do not place within a few iterations, inside a
+// crowd, is moved by one offset for the whole clip instead.
 #pragma once
 
 #include "umf/retarget/scene.h"
@@ -30,7 +37,7 @@ struct SeparationOptions {
   float later_agent_clearance_m = 0.20f;
   float smoothing_seconds = 0.25f; // sigma of the Gaussian the shifts are smoothed with over time (each
                                    // push first held for 2 sigma either side, so contacts get all of it)
-  int max_iterations = 40;
+  int max_iterations = 40;         // per person placed
   float tolerance_m = 0.005f;      // done once nobody comes closer than the clearance by more than this
   // Threads that look for the pairs' contacts (0: one per core). The result
   // is the same for any number.
@@ -41,7 +48,7 @@ struct SeparationReport {
   double overlap_before_m = 0.0;  // deepest trunk/leg overlap between two people, before
   double overlap_after_m = 0.0;   // and after
   double largest_shift_m = 0.0;   // largest horizontal shift given to any agent at any frame
-  int iterations = 0;
+  int iterations = 0;             // the most any one person needed
   bool converged = false;         // no two people closer than the clearance, within the tolerance
 };
 

@@ -12,6 +12,7 @@ add_executable(umf
   cmd_bench.cpp
   cmd_export.cpp
   cmd_bench_export.cpp
+  cmd_bench_apart.cpp
   cmd_eval.cpp
   cmd_evaluator.cpp
 )

@@ -25,6 +25,8 @@ void add_export_command(CLI::App& app);
 void add_bench_command(CLI::App& app);
 // `umf bench-export` (cmd_bench_export.cpp)
 void add_bench_export_command(CLI::App& app);
+// `umf bench-apart` (cmd_bench_apart.cpp)
+void add_bench_apart_command(CLI::App& app);
 // `umf model info|compact|vae-check` (cmd_model.cpp)
 void add_model_commands(CLI::App& app);
 

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   umf::cli::add_evaluator_commands(app);
   umf::cli::add_bench_command(app);
   umf::cli::add_bench_export_command(app);
+  umf::cli::add_bench_apart_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -197,11 +197,14 @@ float clearing_distance(int frames, const std::function<float(int, float)>& dept
   return std::numeric_limits<float>::infinity();
 }
 
-// Calls fn(i) for i in [0, count) on up to `workers` threads, i on thread i % workers.
-void run_striped(int count, int workers, const std::function<void(int)>& fn) {
-  workers = std::clamp(workers, 1, std::max(1, count));
+// Calls fn(i, worker) for i in [0, count) on up to `workers` threads, i on
+// thread worker = i % workers. Each thread gets two items at least: starting a
+// thread for one small item costs more than the item (three people took
+// 2.2 ms on two threads against 0.9 ms on one).
+void run_striped(int count, int workers, const std::function<void(int, int)>& fn) {
+  workers = std::clamp(workers, 1, std::max(1, count / 2));
   auto stripe = [&](int worker) {
-    for (int i = worker; i < count; i += workers) fn(i);
+    for (int i = worker; i < count; i += workers) fn(i, worker);
   };
   std::vector<std::thread> helpers;
   for (int worker = 1; worker < workers; ++worker) helpers.emplace_back(stripe, worker);
@@ -209,14 +212,15 @@ void run_striped(int count, int workers, const std::function<void(int)>& fn) {
   for (auto& helper : helpers) helper.join();
 }
 
+void run_striped(int count, int workers, const std::function<void(int)>& fn) {
+  run_striped(count, workers, [&](int i, int) { fn(i); });
+}
+
 // run_striped for a search: each thread keeps its own bound (all starting at
 // `bound`), so that the least value found is the same on any number of threads.
 void run_striped_with_bound(int count, int workers, float bound, const std::function<void(int, float&)>& fn) {
-  workers = std::clamp(workers, 1, std::max(1, count));
-  std::vector<float> bounds(static_cast<size_t>(workers), bound);
-  run_striped(workers, workers, [&](int worker) {
-    for (int i = worker; i < count; i += workers) fn(i, bounds[static_cast<size_t>(worker)]);
-  });
+  std::vector<float> bounds(static_cast<size_t>(std::max(1, workers)), bound);
+  run_striped(count, workers, [&](int i, int worker) { fn(i, bounds[static_cast<size_t>(worker)]); });
 }
 
 }  // namespace

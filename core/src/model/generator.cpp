@@ -80,7 +80,10 @@ class ModelGenerator : public Generator {
             "a generation batch needs one agent count, step budget, guidance and precision for all its scenes");
     }
     const auto& c = m_.metadata.config;
-    if (p.threads > 0) torch::set_num_threads(p.threads);
+    // Only when it changes: libtorch's set_num_threads rebuilds its thread
+    // pool every time, which cost every call from Python (threads=0 passes
+    // the core count) about 50 ms.
+    if (p.threads > 0 && p.threads != torch::get_num_threads()) torch::set_num_threads(p.threads);
     torch::InferenceMode inference;
     Bf16Autocast autocast(p.bf16);
     PackedWeightsScope packed(p.packed_weights && !p.bf16 ? packed_.get() : nullptr);

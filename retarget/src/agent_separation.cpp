@@ -329,35 +329,45 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
       // People closer than the clearance are pushed on, not only those who overlap.
       placed = *std::max_element(depth.begin(), depth.end()) <= o.tolerance_m;
       if (placed || iteration == o.max_iterations) break;
-      if (iteration == kLocalIterations) {
-        // Local steps have not placed the mover (inside a crowd, stepping
-        // out of one person into the next): it is moved instead by one offset
-        // for the whole clip, the shortest over the step directions that
-        // clears everyone at every frame. The local steps' mean move is tried
-        // first: often nearly the best, it lets the search give up early on
-        // every direction longer than it.
+      const int frames_in_contact = static_cast<int>(std::count_if(depth.begin(), depth.end(), [](float d) { return d > 0.0f; }));
+      if (iteration == kLocalIterations || (iteration == 0 && 2 * frames_in_contact >= T)) {
+        // The mover is moved by one offset for the whole clip, the shortest
+        // over the step directions that clears everyone at every frame: at
+        // once when it is in contact for most of the clip (walking along with
+        // the others, or generated on top of them), or when local steps have
+        // not placed it (inside a crowd, stepping out of one person into the
+        // next). The local steps' mean move, or else the contacts' mean
+        // direction, is tried first: often nearly the best, it lets the search
+        // give up early on every direction longer than it.
         const std::vector<glm::vec2> stepped_mover = shift[mover], stepped_first = shift[0];
-        glm::vec2 mean_move(0.0f);
+        glm::vec2 mean_move(0.0f), mean_push(0.0f);
         for (int t = 0; t < T; ++t) {
           mean_move += shift[mover][t] - (mover == 1 ? shift[0][t] : glm::vec2(0.0f));
+          mean_push += normal[t];
           shift[mover][t] = glm::vec2(0.0f);
           if (mover == 1) shift[0][t] = glm::vec2(0.0f);
         }
         std::vector<glm::vec2> candidates;
         if (glm::length(mean_move) > 1e-4f) candidates.push_back(glm::normalize(mean_move));
+        else if (glm::length(mean_push) > 1e-4f) candidates.push_back(glm::normalize(mean_push));
         for (int k = 0; k < kStepDirections; ++k) candidates.push_back(step_direction(k));
         // Every other frame: what a frame between two clear ones still lacks, the local steps after it add.
         auto whole_clip_distance = [&](const glm::vec2& direction, float farthest) {
           return clearing_distance((T + 1) / 2, [&](int i, float r) { return depth_at(2 * i, r * direction); }, farthest);
         };
+        // As for a stretch, the first candidate keeps how the people stood
+        // (walking side by side stays side by side) unless another direction
+        // needs less than kOwnDirectionShare of its move.
+        const float share = candidates.size() > kStepDirections ? kOwnDirectionShare : 1.0f;
         std::vector<float> distances(candidates.size());
         distances[0] = whole_clip_distance(candidates[0], 3.0f);
         // Each thread gives up on a direction once it is longer than its best so far.
-        run_striped_with_bound(static_cast<int>(candidates.size()) - 1, workers, distances[0], [&](int k, float& best) {
+        run_striped_with_bound(static_cast<int>(candidates.size()) - 1, workers, share * distances[0], [&](int k, float& best) {
           distances[static_cast<size_t>(k + 1)] = whole_clip_distance(candidates[static_cast<size_t>(k + 1)], best);
           best = std::min(best, distances[static_cast<size_t>(k + 1)]);
         });
-        const size_t k = static_cast<size_t>(std::min_element(distances.begin(), distances.end()) - distances.begin());
+        size_t k = static_cast<size_t>(std::min_element(distances.begin() + 1, distances.end()) - distances.begin());
+        if (!(distances[k] < share * distances[0]) && std::isfinite(distances[0])) k = 0;
         const bool found = std::isfinite(distances[k]);
         const glm::vec2 offset = found ? distances[k] * candidates[k] : glm::vec2(0.0f);
         for (int t = 0; t < T; ++t) {

@@ -311,9 +311,9 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
       return depth;
     };
     bool placed = false;
+    std::vector<std::vector<Contact>> contacts(pairs.size(), std::vector<Contact>(static_cast<size_t>(T)));
     for (int iteration = 0; iteration <= o.max_iterations; ++iteration) {
       // Each pair's contacts over all frames, for the current shifts, on several threads.
-      std::vector<std::vector<Contact>> contacts(pairs.size(), std::vector<Contact>(static_cast<size_t>(T)));
       run_striped(static_cast<int>(pairs.size()), workers, [&](int index) {
         for (int t = 0; t < T; ++t) contacts[index][t] = contact_at(pairs[index], t, glm::vec2(0.0f));
       });
@@ -359,10 +359,17 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         // (walking side by side stays side by side) unless another direction
         // needs less than kOwnDirectionShare of its move.
         const float share = candidates.size() > kStepDirections ? kOwnDirectionShare : 1.0f;
-        std::vector<float> distances(candidates.size());
+        std::vector<float> distances(candidates.size(), std::numeric_limits<float>::infinity());
         distances[0] = whole_clip_distance(candidates[0], 3.0f);
+        // No offset clears with less than the deepest contact: when the first
+        // candidate needs little more, no other can beat it. (At iteration 0
+        // the depths are those of the unmoved mover the search starts from.)
+        float least_possible = 0.0f;
+        if (iteration == 0)
+          for (int t = 0; t < T; t += 2) least_possible = std::max(least_possible, depth[t]);
+        const int others = share * distances[0] > least_possible ? static_cast<int>(candidates.size()) - 1 : 0;
         // Each thread gives up on a direction once it is longer than its best so far.
-        run_striped_with_bound(static_cast<int>(candidates.size()) - 1, workers, share * distances[0], [&](int k, float& best) {
+        run_striped_with_bound(others, workers, share * distances[0], [&](int k, float& best) {
           distances[static_cast<size_t>(k + 1)] = whole_clip_distance(candidates[static_cast<size_t>(k + 1)], best);
           best = std::min(best, distances[static_cast<size_t>(k + 1)]);
         });
@@ -458,7 +465,10 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         if (mover == 1) shift[0][t] -= 0.5f * smooth[t];
       }
     }
-    report.overlap_after_m = std::max(report.overlap_after_m, deepest_overlap(pairs));
+    // The last contacts found are the final ones: the loop ends before moving anyone again.
+    for (size_t index = 0; index < pairs.size(); ++index)
+      for (const Contact& c : contacts[index])
+        report.overlap_after_m = std::max(report.overlap_after_m, static_cast<double>(c.depth - pairs[index].clearance));
     report.converged = report.converged && placed;
   }
 

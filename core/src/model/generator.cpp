@@ -1,9 +1,12 @@
 // The Generator facade: Algorithm 1 of the paper on a loaded model file.
 #include "umf/generator.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <exception>
+#include <thread>
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
@@ -181,12 +184,19 @@ class ModelGenerator : public Generator {
     scene.seed = q.seed;
     scene.model = path_;
     scene.unknown_words = std::move(unknown);
-    for (int64_t a = 0; a < features.size(0); ++a) {
-      FloatArray f;
-      f.shape = {features.size(1), c.feature_dim};
+    const int64_t N = features.size(0);
+    std::vector<FloatArray> rows(static_cast<size_t>(N));
+    for (int64_t a = 0; a < N; ++a) {
+      rows[a].shape = {features.size(1), c.feature_dim};
       auto t = features[a].contiguous();
-      f.data.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
-      AgentMotion agent;
+      rows[a].data.assign(t.data_ptr<float>(), t.data_ptr<float>() + t.numel());
+    }
+    // Each agent is converted and solved on its own: on every thread
+    // libtorch has (the solve is 1.7 ms per agent of 10 s).
+    scene.agents.resize(static_cast<size_t>(N));
+    auto convert = [&](int64_t a) {
+      const FloatArray& f = rows[a];
+      AgentMotion& agent = scene.agents[a];
       agent.name = "agent_" + std::to_string(a + 1);
       agent.joints = positions_from_features(f, c.fps);
       agent.rotations = rotations_from_features(f);
@@ -196,8 +206,22 @@ class ModelGenerator : public Generator {
                                   row[2] > 0.5f ? 1.0f : 0.0f, row[3] > 0.5f ? 1.0f : 0.0f});
       }
       if (q.solve_skeleton) solve_onto_skeleton(agent);
-      scene.agents.push_back(std::move(agent));
-    }
+    };
+    const int64_t workers = std::clamp<int64_t>(torch::get_num_threads(), 1, N);
+    std::vector<std::exception_ptr> failed(static_cast<size_t>(workers));
+    auto stripe = [&](int64_t w) {
+      try {
+        for (int64_t a = w; a < N; a += workers) convert(a);
+      } catch (...) {
+        failed[static_cast<size_t>(w)] = std::current_exception();
+      }
+    };
+    std::vector<std::thread> helpers;
+    for (int64_t w = 1; w < workers; ++w) helpers.emplace_back(stripe, w);
+    stripe(0);
+    for (auto& helper : helpers) helper.join();
+    for (const auto& e : failed)
+      if (e) std::rethrow_exception(e);
     if (q.keep_apart) separate_agents(scene);
     return scene;
   }

@@ -347,10 +347,16 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
           shift[mover][t] = glm::vec2(0.0f);
           if (mover == 1) shift[0][t] = glm::vec2(0.0f);
         }
+        // Every other step direction first; the two beside the best of them after.
         std::vector<glm::vec2> candidates;
+        std::vector<int> step_of;  // the candidate's step direction, -1 for the first guess
         if (glm::length(mean_move) > 1e-4f) candidates.push_back(glm::normalize(mean_move));
         else if (glm::length(mean_push) > 1e-4f) candidates.push_back(glm::normalize(mean_push));
-        for (int k = 0; k < kStepDirections; ++k) candidates.push_back(step_direction(k));
+        step_of.assign(candidates.size(), -1);
+        for (int k = 0; k < kStepDirections; k += 2) {
+          candidates.push_back(step_direction(k));
+          step_of.push_back(k);
+        }
         // Every other frame: what a frame between two clear ones still lacks, the local steps after it add.
         auto whole_clip_distance = [&](const glm::vec2& direction, float farthest) {
           return clearing_distance((T + 1) / 2, [&](int i, float r) { return depth_at(2 * i, r * direction); }, farthest);
@@ -358,7 +364,7 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         // As for a stretch, the first candidate keeps how the people stood
         // (walking side by side stays side by side) unless another direction
         // needs less than kOwnDirectionShare of its move.
-        const float share = candidates.size() > kStepDirections ? kOwnDirectionShare : 1.0f;
+        const float share = candidates.size() > kStepDirections / 2 ? kOwnDirectionShare : 1.0f;
         std::vector<float> distances(candidates.size(), std::numeric_limits<float>::infinity());
         distances[0] = whole_clip_distance(candidates[0], 3.0f);
         // No offset clears with less than the deepest contact: when the first
@@ -374,9 +380,23 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
           best = std::min(best, distances[static_cast<size_t>(k + 1)]);
         });
         size_t k = static_cast<size_t>(std::min_element(distances.begin() + 1, distances.end()) - distances.begin());
-        if (!(distances[k] < share * distances[0]) && std::isfinite(distances[0])) k = 0;
-        const bool found = std::isfinite(distances[k]);
-        const glm::vec2 offset = found ? distances[k] * candidates[k] : glm::vec2(0.0f);
+        glm::vec2 direction = candidates[k];
+        float distance = distances[k];
+        if (step_of[k] >= 0 && distance < share * distances[0])
+          for (int side : {-1, 1}) {
+            const glm::vec2 beside = step_direction((step_of[k] + side + kStepDirections) % kStepDirections);
+            const float d = whole_clip_distance(beside, distance);
+            if (d < distance) {
+              distance = d;
+              direction = beside;
+            }
+          }
+        if (!(distance < share * distances[0]) && std::isfinite(distances[0])) {
+          distance = distances[0];
+          direction = candidates[0];
+        }
+        const bool found = std::isfinite(distance);
+        const glm::vec2 offset = found ? distance * direction : glm::vec2(0.0f);
         for (int t = 0; t < T; ++t) {
           // Nothing clears within 3 m: the local steps go on from where they were.
           shift[mover][t] = found ? (mover == 1 ? 0.5f : 1.0f) * offset : stepped_mover[t];

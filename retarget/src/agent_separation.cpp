@@ -310,101 +310,81 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
       for (const Pair& pair : pairs) depth = std::max(depth, contact_at(pair, t, extra).depth);
       return depth;
     };
-    bool placed = false;
-    std::vector<std::vector<Contact>> contacts(pairs.size(), std::vector<Contact>(static_cast<size_t>(T)));
-    for (int iteration = 0; iteration <= o.max_iterations; ++iteration) {
-      // Each pair's contacts over all frames, for the current shifts, on several threads.
-      run_striped(static_cast<int>(pairs.size()), workers, [&](int index) {
-        for (int t = 0; t < T; ++t) contacts[index][t] = contact_at(pairs[index], t, glm::vec2(0.0f));
-      });
-      std::vector<float> depth(static_cast<size_t>(T), 0.0f);
-      std::vector<glm::vec2> normal(static_cast<size_t>(T), glm::vec2(0.0f));  // depth-weighted push directions
-      for (size_t index = 0; index < pairs.size(); ++index)
-        for (int t = 0; t < T; ++t) {
-          const Contact& c = contacts[index][t];
-          depth[t] = std::max(depth[t], c.depth);
-          if (c.depth > 0.0f) normal[t] += c.depth * c.push;
-        }
-      report.iterations = std::max(report.iterations, iteration);
-      // People closer than the clearance are pushed on, not only those who overlap.
-      placed = *std::max_element(depth.begin(), depth.end()) <= o.tolerance_m;
-      if (placed || iteration == o.max_iterations) break;
-      const int frames_in_contact = static_cast<int>(std::count_if(depth.begin(), depth.end(), [](float d) { return d > 0.0f; }));
-      if (iteration == kLocalIterations || (iteration == 0 && 2 * frames_in_contact >= T)) {
-        // The mover is moved by one offset for the whole clip, the shortest
-        // over the step directions that clears everyone at every frame: at
-        // once when it is in contact for most of the clip (walking along with
-        // the others, or generated on top of them), or when local steps have
-        // not placed it (inside a crowd, stepping out of one person into the
-        // next). The local steps' mean move, or else the contacts' mean
-        // direction, is tried first: often nearly the best, it lets the search
-        // give up early on every direction longer than it.
-        const std::vector<glm::vec2> stepped_mover = shift[mover], stepped_first = shift[0];
-        glm::vec2 mean_move(0.0f), mean_push(0.0f);
-        for (int t = 0; t < T; ++t) {
-          mean_move += shift[mover][t] - (mover == 1 ? shift[0][t] : glm::vec2(0.0f));
-          mean_push += normal[t];
-          shift[mover][t] = glm::vec2(0.0f);
-          if (mover == 1) shift[0][t] = glm::vec2(0.0f);
-        }
-        // Every other step direction first; the two beside the best of them after.
-        std::vector<glm::vec2> candidates;
-        std::vector<int> step_of;  // the candidate's step direction, -1 for the first guess
-        if (glm::length(mean_move) > 1e-4f) candidates.push_back(glm::normalize(mean_move));
-        else if (glm::length(mean_push) > 1e-4f) candidates.push_back(glm::normalize(mean_push));
-        step_of.assign(candidates.size(), -1);
-        for (int k = 0; k < kStepDirections; k += 2) {
-          candidates.push_back(step_direction(k));
-          step_of.push_back(k);
-        }
-        // Every other frame: what a frame between two clear ones still lacks, the local steps after it add.
-        auto whole_clip_distance = [&](const glm::vec2& direction, float farthest) {
-          return clearing_distance((T + 1) / 2, [&](int i, float r) { return depth_at(2 * i, r * direction); }, farthest);
-        };
-        // As for a stretch, the first candidate keeps how the people stood
-        // (walking side by side stays side by side) unless another direction
-        // needs less than kOwnDirectionShare of its move.
-        const float share = candidates.size() > kStepDirections / 2 ? kOwnDirectionShare : 1.0f;
-        std::vector<float> distances(candidates.size(), std::numeric_limits<float>::infinity());
-        distances[0] = whole_clip_distance(candidates[0], 3.0f);
-        // No offset clears with less than the deepest contact: when the first
-        // candidate needs little more, no other can beat it. (At iteration 0
-        // the depths are those of the unmoved mover the search starts from.)
-        float least_possible = 0.0f;
-        if (iteration == 0)
-          for (int t = 0; t < T; t += 2) least_possible = std::max(least_possible, depth[t]);
-        const int others = share * distances[0] > least_possible ? static_cast<int>(candidates.size()) - 1 : 0;
-        // Each thread gives up on a direction once it is longer than its best so far.
-        run_striped_with_bound(others, workers, share * distances[0], [&](int k, float& best) {
-          distances[static_cast<size_t>(k + 1)] = whole_clip_distance(candidates[static_cast<size_t>(k + 1)], best);
-          best = std::min(best, distances[static_cast<size_t>(k + 1)]);
-        });
-        size_t k = static_cast<size_t>(std::min_element(distances.begin() + 1, distances.end()) - distances.begin());
-        glm::vec2 direction = candidates[k];
-        float distance = distances[k];
-        if (step_of[k] >= 0 && distance < share * distances[0])
-          for (int side : {-1, 1}) {
-            const glm::vec2 beside = step_direction((step_of[k] + side + kStepDirections) % kStepDirections);
-            const float d = whole_clip_distance(beside, distance);
-            if (d < distance) {
-              distance = d;
-              direction = beside;
-            }
-          }
-        if (!(distance < share * distances[0]) && std::isfinite(distances[0])) {
-          distance = distances[0];
-          direction = candidates[0];
-        }
-        const bool found = std::isfinite(distance);
-        const glm::vec2 offset = found ? distance * direction : glm::vec2(0.0f);
-        for (int t = 0; t < T; ++t) {
-          // Nothing clears within 3 m: the local steps go on from where they were.
-          shift[mover][t] = found ? (mover == 1 ? 0.5f : 1.0f) * offset : stepped_mover[t];
-          if (mover == 1) shift[0][t] = found ? -0.5f * offset : stepped_first[t];
-        }
-        continue;
+    // Moves the mover by one offset for the whole clip, the shortest over the
+    // step directions that clears everyone at every frame: at once when it is
+    // in contact for most of the clip (walking along with the others, or
+    // generated on top of them), or when local steps have not placed it
+    // (inside a crowd, stepping out of one person into the next). The local
+    // steps' mean move, or else the contacts' mean direction, is tried first:
+    // often nearly the best, it lets the search give up early on every
+    // direction longer than it. `depth` and `normal` are the mover's contacts
+    // where it stands; `unmoved`: it has not been moved yet.
+    auto move_as_a_whole = [&](bool unmoved, const std::vector<float>& depth, const std::vector<glm::vec2>& normal) {
+      const std::vector<glm::vec2> stepped_mover = shift[mover], stepped_first = shift[0];
+      glm::vec2 mean_move(0.0f), mean_push(0.0f);
+      for (int t = 0; t < T; ++t) {
+        mean_move += shift[mover][t] - (mover == 1 ? shift[0][t] : glm::vec2(0.0f));
+        mean_push += normal[t];
+        shift[mover][t] = glm::vec2(0.0f);
+        if (mover == 1) shift[0][t] = glm::vec2(0.0f);
       }
-
+      // Every other step direction first; the two beside the best of them after.
+      std::vector<glm::vec2> candidates;
+      std::vector<int> step_of;  // the candidate's step direction, -1 for the first guess
+      if (glm::length(mean_move) > 1e-4f) candidates.push_back(glm::normalize(mean_move));
+      else if (glm::length(mean_push) > 1e-4f) candidates.push_back(glm::normalize(mean_push));
+      step_of.assign(candidates.size(), -1);
+      for (int k = 0; k < kStepDirections; k += 2) {
+        candidates.push_back(step_direction(k));
+        step_of.push_back(k);
+      }
+      // Every other frame: what a frame between two clear ones still lacks, the local steps after it add.
+      auto whole_clip_distance = [&](const glm::vec2& direction, float farthest) {
+        return clearing_distance((T + 1) / 2, [&](int i, float r) { return depth_at(2 * i, r * direction); }, farthest);
+      };
+      // As for a stretch, the first candidate keeps how the people stood
+      // (walking side by side stays side by side) unless another direction
+      // needs less than kOwnDirectionShare of its move.
+      const float share = candidates.size() > kStepDirections / 2 ? kOwnDirectionShare : 1.0f;
+      std::vector<float> distances(candidates.size(), std::numeric_limits<float>::infinity());
+      distances[0] = whole_clip_distance(candidates[0], 3.0f);
+      // No offset clears with less than the deepest contact: when the first
+      // candidate needs little more, no other can beat it. (Only an unmoved
+      // mover's depths are those of the place the search starts from.)
+      float least_possible = 0.0f;
+      if (unmoved)
+        for (int t = 0; t < T; t += 2) least_possible = std::max(least_possible, depth[t]);
+      const int others = share * distances[0] > least_possible ? static_cast<int>(candidates.size()) - 1 : 0;
+      // Each thread gives up on a direction once it is longer than its best so far.
+      run_striped_with_bound(others, workers, share * distances[0], [&](int k, float& best) {
+        distances[static_cast<size_t>(k + 1)] = whole_clip_distance(candidates[static_cast<size_t>(k + 1)], best);
+        best = std::min(best, distances[static_cast<size_t>(k + 1)]);
+      });
+      size_t k = static_cast<size_t>(std::min_element(distances.begin() + 1, distances.end()) - distances.begin());
+      glm::vec2 direction = candidates[k];
+      float distance = distances[k];
+      if (step_of[k] >= 0 && distance < share * distances[0])
+        for (int side : {-1, 1}) {
+          const glm::vec2 beside = step_direction((step_of[k] + side + kStepDirections) % kStepDirections);
+          const float d = whole_clip_distance(beside, distance);
+          if (d < distance) {
+            distance = d;
+            direction = beside;
+          }
+        }
+      if (!(distance < share * distances[0]) && std::isfinite(distances[0])) {
+        distance = distances[0];
+        direction = candidates[0];
+      }
+      const bool found = std::isfinite(distance);
+      const glm::vec2 offset = found ? distance * direction : glm::vec2(0.0f);
+      for (int t = 0; t < T; ++t) {
+        // Nothing clears within 3 m: the local steps go on from where they were.
+        shift[mover][t] = found ? (mover == 1 ? 0.5f : 1.0f) * offset : stepped_mover[t];
+        if (mover == 1) shift[0][t] = found ? -0.5f * offset : stepped_first[t];
+      }
+    };
+    auto step_aside = [&](const std::vector<float>& depth, const std::vector<glm::vec2>& normal) {
       // Each stretch of contact gets one direction for all its frames:
       // someone walking through another steps to one side for the whole
       // encounter (pushed back before it and forward after it, smoothing
@@ -484,6 +464,31 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         shift[mover][t] += own_share * smooth[t];
         if (mover == 1) shift[0][t] -= 0.5f * smooth[t];
       }
+    };
+    bool placed = false;
+    std::vector<std::vector<Contact>> contacts(pairs.size(), std::vector<Contact>(static_cast<size_t>(T)));
+    for (int iteration = 0; iteration <= o.max_iterations; ++iteration) {
+      // Each pair's contacts over all frames, for the current shifts, on several threads.
+      run_striped(static_cast<int>(pairs.size()), workers, [&](int index) {
+        for (int t = 0; t < T; ++t) contacts[index][t] = contact_at(pairs[index], t, glm::vec2(0.0f));
+      });
+      std::vector<float> depth(static_cast<size_t>(T), 0.0f);
+      std::vector<glm::vec2> normal(static_cast<size_t>(T), glm::vec2(0.0f));  // depth-weighted push directions
+      for (size_t index = 0; index < pairs.size(); ++index)
+        for (int t = 0; t < T; ++t) {
+          const Contact& c = contacts[index][t];
+          depth[t] = std::max(depth[t], c.depth);
+          if (c.depth > 0.0f) normal[t] += c.depth * c.push;
+        }
+      report.iterations = std::max(report.iterations, iteration);
+      // People closer than the clearance are pushed on, not only those who overlap.
+      placed = *std::max_element(depth.begin(), depth.end()) <= o.tolerance_m;
+      if (placed || iteration == o.max_iterations) break;
+      const int frames_in_contact = static_cast<int>(std::count_if(depth.begin(), depth.end(), [](float d) { return d > 0.0f; }));
+      if (iteration == kLocalIterations || (iteration == 0 && 2 * frames_in_contact >= T))
+        move_as_a_whole(iteration == 0, depth, normal);
+      else
+        step_aside(depth, normal);
     }
     // The last contacts found are the final ones: the loop ends before moving anyone again.
     for (size_t index = 0; index < pairs.size(); ++index)

@@ -110,3 +110,14 @@ def test_unwritable_output_fails_before_work(run_umf, model, tmp_path):
     assert result.returncode == 3 and "output folder does not exist" in result.stderr
     result = run_umf("generate", "--prompt", "walk", "--out", tmp_path / "x.bvhx", "--model", model)
     assert result.returncode == 2
+
+
+def test_bench_apart_reports_every_group_size_the_model_holds(run_umf, model):
+    # Figures, not pass/fail: each group size gets a row whose scene counts add up.
+    result = run_umf("bench-apart", "--model", model, "--seeds", 1, "--seconds", 2, check_code=0)
+    rows = [line.split() for line in result.stdout.splitlines() if line.strip()[:2].strip().isdigit()]
+    sizes = [int(r[0]) for r in rows]
+    assert sizes[0] == 2 and sizes == sorted(sizes) and len(sizes) >= 3
+    for r in rows:
+        assert r[1:4] == [r[1], "/", "1"] and r[1] in ("0", "1")  # settled: 0 or 1 of 1 scene
+    assert run_umf("bench-apart", "--model", model, "--seeds", 0).returncode != 0  # at least one scene per size

@@ -12,6 +12,7 @@
 #include <glm/vec2.hpp>
 
 #include "umf/retarget/body_capsules.h"
+#include "umf/retarget/striped_threads.h"
 
 namespace umf {
 namespace {
@@ -197,30 +198,19 @@ float clearing_distance(int frames, const std::function<float(int, float)>& dept
   return std::numeric_limits<float>::infinity();
 }
 
-// Calls fn(i, worker) for i in [0, count) on up to `workers` threads, i on
-// thread worker = i % workers. Each thread gets two items at least: starting a
-// thread for one small item costs more than the item (three people took
-// 2.2 ms on two threads against 0.9 ms on one).
-void run_striped(int count, int workers, const std::function<void(int, int)>& fn) {
-  workers = std::clamp(workers, 1, std::max(1, count / 2));
-  auto stripe = [&](int worker) {
-    for (int i = worker; i < count; i += workers) fn(i, worker);
-  };
-  std::vector<std::thread> helpers;
-  for (int worker = 1; worker < workers; ++worker) helpers.emplace_back(stripe, worker);
-  stripe(0);
-  for (auto& helper : helpers) helper.join();
-}
+// Each thread of the separation takes two items at least: three people took
+// 2.2 ms on two threads with one pair per thread, against 0.9 ms on one.
+constexpr int kLeastItemsPerThread = 2;
 
 void run_striped(int count, int workers, const std::function<void(int)>& fn) {
-  run_striped(count, workers, [&](int i, int) { fn(i); });
+  umf::run_striped(count, workers, kLeastItemsPerThread, [&](int i, int) { fn(i); });
 }
 
 // run_striped for a search: each thread keeps its own bound (all starting at
 // `bound`), so that the least value found is the same on any number of threads.
 void run_striped_with_bound(int count, int workers, float bound, const std::function<void(int, float&)>& fn) {
   std::vector<float> bounds(static_cast<size_t>(std::max(1, workers)), bound);
-  run_striped(count, workers, [&](int i, int worker) { fn(i, bounds[static_cast<size_t>(worker)]); });
+  umf::run_striped(count, workers, kLeastItemsPerThread, [&](int i, int worker) { fn(i, bounds[static_cast<size_t>(worker)]); });
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 #include <torch/torch.h>
 
+#include "bench_stats.h"
 #include "commands.h"
 #include "precision_option.h"
 #include "umf/generator.h"
@@ -30,11 +31,6 @@ struct BenchOptions {
   std::string precision = "fp32";
   std::string prompt = "two people shake hands, then one walks away";
 };
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
-}
 
 // Wall time of one generation and of its P-Flow part, the only part the
 // pyramid changes. P-Flow ends at its last field evaluation, which the

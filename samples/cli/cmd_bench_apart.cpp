@@ -12,6 +12,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "bench_stats.h"
 #include "commands.h"
 #include "umf/generator.h"
 #include "umf/retarget/agent_separation.h"
@@ -40,11 +41,6 @@ const std::vector<Case> kCases = {{"two people walk towards each other and pass"
                                   {"six people mingle at a party", 6},
                                   {"eight people walk across a square", 8},
                                   {"a crowd of ten people walk around", 10}};
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
-}
 
 glm::vec2 horizontal(const glm::vec3& v) { return glm::vec2(v.x, v.z); }
 

@@ -12,6 +12,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "bench_stats.h"
 #include "commands.h"
 #include "umf/error.h"
 #include "umf/retarget/bvh.h"
@@ -35,11 +36,6 @@ struct BenchExportOptions {
   std::string out_dir;
 };
 
-double median_ms(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return 1e3 * v[v.size() / 2];
-}
-
 template <class F>
 double time_median(int repeats, F&& work) {
   std::vector<double> seconds;
@@ -48,7 +44,7 @@ double time_median(int repeats, F&& work) {
     work();
     seconds.push_back(std::chrono::duration<double>(Clock::now() - start).count());
   }
-  return median_ms(seconds);
+  return 1e3 * median(seconds);
 }
 
 Scene bench_scene(const BenchExportOptions& o) {

@@ -5,8 +5,6 @@
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
-#include <exception>
-#include <thread>
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
@@ -20,6 +18,7 @@
 #include "umf/retarget/agent_separation.h"
 #include "umf/retarget/foot_lock.h"
 #include "umf/retarget/kinematics.h"
+#include "umf/retarget/striped_threads.h"
 
 #ifndef UMF_DEFAULT_MODEL
 #define UMF_DEFAULT_MODEL "samples/models/umf-default.umf"
@@ -207,21 +206,7 @@ class ModelGenerator : public Generator {
       }
       if (q.solve_skeleton) solve_onto_skeleton(agent);
     };
-    const int64_t workers = std::clamp<int64_t>(torch::get_num_threads(), 1, N);
-    std::vector<std::exception_ptr> failed(static_cast<size_t>(workers));
-    auto stripe = [&](int64_t w) {
-      try {
-        for (int64_t a = w; a < N; a += workers) convert(a);
-      } catch (...) {
-        failed[static_cast<size_t>(w)] = std::current_exception();
-      }
-    };
-    std::vector<std::thread> helpers;
-    for (int64_t w = 1; w < workers; ++w) helpers.emplace_back(stripe, w);
-    stripe(0);
-    for (auto& helper : helpers) helper.join();
-    for (const auto& e : failed)
-      if (e) std::rethrow_exception(e);
+    run_striped(static_cast<int>(N), torch::get_num_threads(), 1, [&](int a, int) { convert(a); });
     if (q.keep_apart) separate_agents(scene);
     return scene;
   }

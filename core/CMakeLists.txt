@@ -28,6 +28,7 @@ add_library(umf_model
   src/model/vocabulary.cpp
   src/model/transformer.cpp
   src/model/packed_linear.cpp
+  src/model/short_sequence_kernels.cpp
   src/model/text_encoder.cpp
   src/model/samplers.cpp
   src/model/pyramid_schedule.cpp

@@ -3,6 +3,8 @@
 // steps and sampling, and small overfitting runs that show each training
 // step actually learns.
 #include <chrono>
+#include <numeric>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -545,4 +547,91 @@ TEST_F(PackedLinearTest, FollowsLibtorchsLinearAndOnlyInsideAScope) {
   layer->weight.zero_();
   EXPECT_TRUE(torch::equal(linear(*layer, x), before));
   EXPECT_LT(max_abs_diff(layer->forward(x), layer->bias.expand({14, 768})), 1e-6);
+}
+
+// Inside a scope, linear_gelu() is gelu(linear()) in one packed pass.
+TEST_F(PackedLinearTest, LinearThenGeluFollowsLibtorch) {
+  torch::nn::Linear layer(256, 512);
+  auto packed = PackedWeights::pack(*layer);
+  torch::NoGradGuard no_grad;
+  for (const auto& x : {torch::randn({1, 256}), torch::randn({14, 256}), torch::randn({2, 19, 256})}) {
+    const auto expected = torch::gelu(layer->forward(x));
+    EXPECT_TRUE(torch::equal(linear_gelu(*layer, x), expected)) << "outside a scope it is libtorch's";
+    PackedWeightsScope scope(packed.get());
+    const auto y = linear_gelu(*layer, x);
+    ASSERT_EQ(y.sizes(), expected.sizes());
+    EXPECT_LT(max_abs_diff(y, expected), 1e-5 * expected.abs().max().item<double>()) << x.sizes();
+  }
+}
+
+// Inside a scope the transformer blocks run generation's own attention and
+// layer norm (umf/model/short_sequence_kernels.h); they give libtorch's result
+// up to rounding for a single token, a scene's 7 and 19, the VAE's 66 and the
+// 200 that run on several threads; with and without padded keys, pre- and
+// post-norm, in plain and skip stacks.
+TEST_F(PackedLinearTest, GenerationKernelsFollowLibtorchsTransformer) {
+  torch::set_num_threads(2);
+  for (bool norm_first : {true, false}) {
+    TransformerStack stack(TransformerOptions{64, 4, 128, 0.0, norm_first}, 2);
+    SkipTransformer skip(TransformerOptions{64, 2, 128, 0.0, norm_first}, 3);
+    stack->eval();
+    skip->eval();
+    auto packed_stack = PackedWeights::pack(*stack);
+    auto packed_skip = PackedWeights::pack(*skip);
+    torch::NoGradGuard no_grad;
+    for (int64_t L : {1, 7, 19, 66, 200}) {
+      const auto x = torch::randn({3, L, 64});
+      // The second sequence keeps its first key only, the third its first half.
+      auto valid = torch::ones({3, L}, torch::kBool);
+      valid[1].slice(0, 1).fill_(false);
+      valid[2].slice(0, (L + 1) / 2).fill_(false);
+      for (const auto& keys : {torch::Tensor(), valid}) {
+        const auto expected_stack = stack->forward(x, keys), expected_skip = skip->forward(x, keys);
+        torch::Tensor got_stack, got_skip;
+        {
+          PackedWeightsScope scope(packed_stack.get());
+          got_stack = stack->forward(x, keys);
+        }
+        {
+          PackedWeightsScope scope(packed_skip.get());
+          got_skip = skip->forward(x, keys);
+        }
+        const std::string what = "L " + std::to_string(L) + (keys.defined() ? " masked" : "") +
+                                 (norm_first ? " pre-norm" : " post-norm");
+        EXPECT_LT(max_abs_diff(got_stack, expected_stack), 2e-5 * expected_stack.abs().max().item<double>()) << what;
+        EXPECT_LT(max_abs_diff(got_skip, expected_skip), 2e-5 * expected_skip.abs().max().item<double>()) << what;
+        PackedWeightsScope scope(packed_stack.get());
+        EXPECT_TRUE(torch::equal(stack->forward(x, keys), got_stack)) << what << ": the same input, the same bytes";
+      }
+    }
+  }
+  torch::set_num_threads(1);
+}
+
+// Threads that share packed layers, and threads that come and go (each binds
+// its own arguments), get the same bytes as one thread alone.
+TEST_F(PackedLinearTest, PackedLayersServeSeveralThreadsAtOnce) {
+  torch::nn::Linear layer(64, 96);
+  auto packed = PackedWeights::pack(*layer);
+  const auto x = torch::randn({14, 64});
+  torch::Tensor expected;
+  // On a thread of its own, as the others: a new thread's OpenMP team is as
+  // large as the machine, not the test's one thread.
+  std::thread([&] {
+    torch::NoGradGuard no_grad;
+    PackedWeightsScope scope(packed.get());
+    expected = linear(*layer, x);
+  }).join();
+  std::vector<int> mismatches(40, 0);
+  for (int round = 0; round < 5; ++round) {
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 8; ++t)
+      threads.emplace_back([&, slot = round * 8 + t] {
+        torch::NoGradGuard no_grad;
+        PackedWeightsScope scope(packed.get());
+        for (int i = 0; i < 20; ++i) mismatches[slot] += !torch::equal(linear(*layer, x), expected);
+      });
+    for (auto& thread : threads) thread.join();
+  }
+  EXPECT_EQ(std::accumulate(mismatches.begin(), mismatches.end(), 0), 0);
 }

@@ -3,8 +3,25 @@
 #include <cmath>
 
 #include "umf/model/packed_linear.h"
+#include "umf/model/short_sequence_kernels.h"
 
 namespace umf {
+namespace {
+
+// layer(x) over the last dimension; generation's own kernel inside a packed scope.
+torch::Tensor layer_norm(torch::nn::LayerNormImpl& layer, const torch::Tensor& x) {
+  const auto& shape = layer.options.normalized_shape();
+  if (!generation_kernels_active() || x.scalar_type() != torch::kFloat || !x.device().is_cpu() || x.numel() == 0 ||
+      shape.size() != 1 || x.size(-1) != shape[0] || !layer.options.elementwise_affine())
+    return layer.forward(x);
+  const auto in = x.contiguous();
+  auto y = torch::empty_like(in);
+  layer_norm_rows(in.data_ptr<float>(), layer.weight.data_ptr<float>(), layer.bias.data_ptr<float>(),
+                  in.numel() / shape[0], shape[0], layer.options.eps(), y.data_ptr<float>());
+  return y;
+}
+
+}  // namespace
 
 SelfAttentionImpl::SelfAttentionImpl(int width, int heads_, double dropout_) : heads(heads_), dropout(dropout_) {
   qkv = register_module("qkv", torch::nn::Linear(width, 3 * width));
@@ -14,6 +31,15 @@ SelfAttentionImpl::SelfAttentionImpl(int width, int heads_, double dropout_) : h
 torch::Tensor SelfAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& key_valid) {
   // x: [B, L, d] -> qkv: [3, B, H, L, d/H]
   const int64_t B = x.size(0), L = x.size(1), d = x.size(2), dh = d / heads;
+  if (generation_kernels_active() && x.scalar_type() == torch::kFloat && x.device().is_cpu() && B * L > 0 && dh % 8 == 0 &&
+      !(dropout > 0.0 && is_training())) {
+    const auto rows = linear(*qkv, x).contiguous();  // [B, L, 3d]
+    const auto valid = key_valid.defined() ? key_valid.to(torch::kBool).contiguous() : key_valid;
+    auto y = torch::empty({B, L, d}, rows.options());
+    attend_short_sequences(rows.data_ptr<float>(), valid.defined() ? valid.data_ptr<bool>() : nullptr, B, L, heads,
+                           dh, y.data_ptr<float>());
+    return linear(*out, y);
+  }
   auto q_k_v = linear(*qkv, x).view({B, L, 3, heads, dh}).permute({2, 0, 3, 1, 4});
   auto q = q_k_v[0], k = q_k_v[1], v = q_k_v[2];
   // scores: [B, H, L, L]
@@ -42,13 +68,13 @@ torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, const torch:
   // The residual stream and the layer norms stay fp32 when bf16 autocast
   // hands a block a projection's bf16 output.
   if (x.scalar_type() != torch::kFloat) return forward(x.to(torch::kFloat), key_valid);
-  auto feed = [&](const torch::Tensor& h) { return drop->forward(linear(*ff2, torch::gelu(linear(*ff1, h)))); };
+  auto feed = [&](const torch::Tensor& h) { return drop->forward(linear(*ff2, linear_gelu(*ff1, h))); };
   if (options.norm_first) {
-    auto h = x + drop->forward(attn->forward(norm1->forward(x), key_valid));
-    return h + feed(norm2->forward(h));
+    auto h = x + drop->forward(attn->forward(layer_norm(*norm1, x), key_valid));
+    return h + feed(layer_norm(*norm2, h));
   }
-  auto h = norm1->forward(x + drop->forward(attn->forward(x, key_valid)));
-  return norm2->forward(h + feed(h));
+  auto h = layer_norm(*norm1, x + drop->forward(attn->forward(x, key_valid)));
+  return layer_norm(*norm2, h + feed(h));
 }
 
 TransformerStackImpl::TransformerStackImpl(const TransformerOptions& o, int layers) {
@@ -60,7 +86,7 @@ TransformerStackImpl::TransformerStackImpl(const TransformerOptions& o, int laye
 torch::Tensor TransformerStackImpl::forward(torch::Tensor x, const torch::Tensor& key_valid) {
   // x: [B, L, d] -> [B, L, d]
   for (auto& block : *blocks) x = block->as<TransformerBlock>()->forward(x, key_valid);
-  return norm->forward(x);
+  return layer_norm(*norm, x);
 }
 
 SkipTransformerImpl::SkipTransformerImpl(const TransformerOptions& o, int layers) {
@@ -91,7 +117,7 @@ torch::Tensor SkipTransformerImpl::forward(torch::Tensor x, const torch::Tensor&
     skips.pop_back();
     x = out_blocks[i]->as<TransformerBlock>()->forward(x, key_valid);
   }
-  return norm->forward(x);
+  return layer_norm(*norm, x);
 }
 
 int64_t count_parameters(torch::nn::Module& module) {

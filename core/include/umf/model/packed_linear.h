@@ -50,4 +50,11 @@ class PackedWeightsScope {
 // them, x is fp32, autocast is off and no gradient is recorded.
 torch::Tensor linear(torch::nn::LinearImpl& layer, const torch::Tensor& x);
 
+// gelu(layer(x)) (erf GELU, libtorch's default), in one pass with the packed weights.
+torch::Tensor linear_gelu(torch::nn::LinearImpl& layer, const torch::Tensor& x);
+
+// True inside a scope with weights while no gradient is recorded and autocast
+// is off: where generation's own kernels may replace libtorch's operators.
+bool generation_kernels_active();
+
 }  // namespace umf

@@ -1,0 +1,169 @@
+#include "umf/model/short_sequence_kernels.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+#include <ATen/Parallel.h>
+
+namespace umf {
+namespace {
+
+// Below this many multiply-adds a call stays on the calling thread: waking
+// the pool costs more than one scene's attention (2 x 4 heads of 19 tokens
+// is 0.37 M).
+constexpr int64_t kSerialMultiplyAdds = int64_t{1} << 21;
+// Lanes the loops are written for: one AVX2 register of floats.
+constexpr int64_t kLanes = 8;
+// Query rows a product's block of sums covers.
+constexpr int64_t kRows = 8;
+
+int64_t padded(int64_t n) { return (n + kLanes - 1) / kLanes * kLanes; }
+
+// e^x for x <= 0 (softmax after subtracting the largest score), within 2 ulp,
+// in plain arithmetic that the compiler vectorises: 2^(x log2 e) split into
+// an integer power, put straight into the exponent bits, and a polynomial.
+inline float exp_non_positive(float x) {
+  // Below -87 (also -infinity, masked keys) e^x is 0 in floats; clamped first
+  // so that the bits below stay a valid power, then chosen without a branch.
+  const float y = std::max(x, -87.0f) * 1.44269504f;
+  const float whole = std::floor(y);
+  const float f = (y - whole) * 0.693147181f;  // e^f with f in [0, ln 2)
+  float p = 1.0f / 720.0f;
+  p = p * f + 1.0f / 120.0f;
+  p = p * f + 1.0f / 24.0f;
+  p = p * f + 1.0f / 6.0f;
+  p = p * f + 0.5f;
+  p = p * f + 1.0f;
+  p = p * f + 1.0f;
+  const int32_t bits = (static_cast<int32_t>(whole) + 127) << 23;
+  float scale;
+  std::memcpy(&scale, &bits, sizeof scale);
+  return x > -87.0f ? p * scale : 0.0f;
+}
+
+// Eight floats in one register (AVX2; two SSE registers on older CPUs).
+typedef float Lanes __attribute__((vector_size(kLanes * sizeof(float))));
+
+// One head of one sequence, as two small matrix products around a softmax:
+// scores = Q K^T, then y = W V. Each product keeps kRows x 8 sums in
+// registers, one per output element (no sum is reordered), and streams the
+// head's channels, or keys, through them. queries [Lq, dh] and keys_t
+// [dh, Lp] are the head's q and k copied out, zero past L; scores: [Lq, Lp].
+__attribute__((target_clones("avx2", "default"))) void attend_one_head(const float* __restrict qkv,
+                                                                        const bool* __restrict key_valid, int64_t L,
+                                                                        int64_t d, int64_t dh, float scale,
+                                                                        float* __restrict queries,
+                                                                        float* __restrict keys_t,
+                                                                        float* __restrict scores, float* __restrict y) {
+  const int64_t row = 3 * d, Lp = padded(L), Lq = (L + kRows - 1) / kRows * kRows;
+  std::fill(queries, queries + Lq * dh, 0.0f);
+  std::fill(keys_t, keys_t + dh * Lp, 0.0f);
+  for (int64_t j = 0; j < L; ++j) {
+    std::copy(qkv + j * row, qkv + j * row + dh, queries + j * dh);
+    const float* k = qkv + j * row + d;
+    for (int64_t c = 0; c < dh; ++c) keys_t[c * Lp + j] = k[c];
+  }
+  for (int64_t i0 = 0; i0 < Lq; i0 += kRows)
+    for (int64_t j0 = 0; j0 < Lp; j0 += kLanes) {
+      Lanes sums[kRows] = {};
+      for (int64_t c = 0; c < dh; ++c) {
+        Lanes k;
+        std::memcpy(&k, keys_t + c * Lp + j0, sizeof k);
+        for (int64_t r = 0; r < kRows; ++r) sums[r] += queries[(i0 + r) * dh + c] * k;
+      }
+      for (int64_t r = 0; r < kRows; ++r) {
+        const Lanes scaled = sums[r] * scale;
+        std::memcpy(scores + (i0 + r) * Lp + j0, &scaled, sizeof scaled);
+      }
+    }
+  for (int64_t i = 0; i < L; ++i) {
+    float* s = scores + i * Lp;
+    if (key_valid)
+      for (int64_t j = 0; j < L; ++j)
+        if (!key_valid[j]) s[j] = -std::numeric_limits<float>::infinity();
+    float highest = -std::numeric_limits<float>::infinity();
+    for (int64_t j = 0; j < L; ++j) highest = std::max(highest, s[j]);
+    for (int64_t j = 0; j < L; ++j) s[j] = exp_non_positive(s[j] - highest);
+    float total = 0.0f;
+    for (int64_t j = 0; j < L; ++j) total += s[j];
+    const float inv = 1.0f / total;
+    for (int64_t j = 0; j < L; ++j) s[j] *= inv;
+  }
+  for (int64_t i0 = 0; i0 < L; i0 += kRows) {
+    const int64_t rows = std::min(kRows, L - i0);
+    for (int64_t c0 = 0; c0 < dh; c0 += kLanes) {
+      Lanes sums[kRows] = {};
+      for (int64_t j = 0; j < L; ++j) {
+        Lanes v;
+        std::memcpy(&v, qkv + j * row + 2 * d + c0, sizeof v);
+        for (int64_t r = 0; r < kRows; ++r) sums[r] += scores[(i0 + r) * Lp + j] * v;
+      }
+      for (int64_t r = 0; r < rows; ++r) std::memcpy(y + (i0 + r) * d + c0, &sums[r], sizeof sums[r]);
+    }
+  }
+}
+
+// The sum of n floats in 16 lanes (two registers), the lanes added in double.
+inline double lane_sum(const float* x, int64_t n, float shift) {
+  float lanes[2 * kLanes] = {};
+  int64_t c = 0;
+  for (; c + 2 * kLanes <= n; c += 2 * kLanes)
+    for (int64_t k = 0; k < 2 * kLanes; ++k) lanes[k] += x[c + k] - shift;
+  double total = 0.0;
+  for (; c < n; ++c) total += x[c] - shift;
+  for (float lane : lanes) total += lane;
+  return total;
+}
+
+inline double lane_square_sum(const float* x, int64_t n, float shift) {
+  float lanes[2 * kLanes] = {};
+  int64_t c = 0;
+  for (; c + 2 * kLanes <= n; c += 2 * kLanes)
+    for (int64_t k = 0; k < 2 * kLanes; ++k) lanes[k] += (x[c + k] - shift) * (x[c + k] - shift);
+  double total = 0.0;
+  for (; c < n; ++c) total += (x[c] - shift) * (x[c] - shift);
+  for (float lane : lanes) total += lane;
+  return total;
+}
+
+}  // namespace
+
+void attend_short_sequences(const float* qkv, const bool* key_valid, int64_t B, int64_t L, int64_t H, int64_t dh,
+                            float* y) {
+  if (dh % kLanes != 0) throw std::invalid_argument("attend_short_sequences: head width not a multiple of 8");
+  const int64_t d = H * dh;
+  const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
+  auto heads = [&](int64_t begin, int64_t end) {
+    const int64_t Lq = (L + kRows - 1) / kRows * kRows;
+    std::vector<float> queries(static_cast<size_t>(Lq * dh)), keys_t(static_cast<size_t>(dh * padded(L))),
+        scores(static_cast<size_t>(Lq * padded(L)));
+    for (int64_t unit = begin; unit < end; ++unit) {
+      const int64_t b = unit / H, h = unit % H;
+      // Head h of sequence b: its q, k and v start h * dh into their thirds of each row.
+      attend_one_head(qkv + b * L * 3 * d + h * dh, key_valid ? key_valid + b * L : nullptr, L, d, dh, scale,
+                      queries.data(), keys_t.data(), scores.data(), y + b * L * d + h * dh);
+    }
+  };
+  if (B * H * L * L * dh < kSerialMultiplyAdds) heads(0, B * H);
+  else at::parallel_for(0, B * H, 1, heads);
+}
+
+__attribute__((target_clones("avx2", "default"))) void layer_norm_rows(const float* x, const float* gamma,
+                                                                        const float* beta, int64_t rows,
+                                                                        int64_t width, double eps, float* y) {
+  for (int64_t r = 0; r < rows; ++r) {
+    const float* in = x + r * width;
+    float* out = y + r * width;
+    // The spread is summed around the mean, as a second pass.
+    const float mean = static_cast<float>(lane_sum(in, width, 0.0f) / static_cast<double>(width));
+    const double variance = lane_square_sum(in, width, mean) / static_cast<double>(width);
+    const float inv = static_cast<float>(1.0 / std::sqrt(variance + eps));
+    for (int64_t c = 0; c < width; ++c) out[c] = (in[c] - mean) * inv * gamma[c] + beta[c];
+  }
+}
+
+}  // namespace umf

@@ -29,8 +29,9 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
   std::error_code ec;
   fs::rename(tmp, target, ec);
   if (ec) {
+    const std::string reason = fs::is_directory(target) ? "it is a folder" : ec.message();
     fs::remove(tmp, ec);
-    throw DataError(path, "cannot move the finished file into place: " + ec.message());
+    throw DataError(path, "cannot move the finished file into place: " + reason);
   }
 }
 

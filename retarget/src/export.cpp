@@ -113,6 +113,17 @@ std::vector<RigAnimation> scene_animations(const Scene& scene, const ExportOptio
   return out;
 }
 
+ExportOptions checked_export_options(const std::string& path, ExportOptions o) {
+  const ExportFormat format = export_format_for(path);
+  if (format == ExportFormat::kGltf && o.z_up)
+    throw InvalidArgument("glTF is Y-up by definition: drop the Z-up option for " + path);
+  if (format != ExportFormat::kJson && (o.rig_data || !o.rig.empty())) {
+    if (!o.rig_data) o.rig_data = std::make_shared<const Rig>(read_rig(o.rig));
+    resolve_bone_map(*o.rig_data, o);
+  }
+  return o;
+}
+
 std::vector<std::string> export_scene(const Scene& scene, const std::string& path, const ExportOptions& o) {
   const ExportFormat format = export_format_for(path);
   const fs::path target(path);

@@ -53,8 +53,9 @@ RigAnimation retarget(const RotationMotion& source, const Rig& target, const Bon
   if (source.root_positions.size() != source.rotations.size())
     throw InvalidArgument("retarget: the source motion's root positions and rotations differ in length");
   if (!(source.fps > 0.0f)) throw InvalidArgument("retarget: the source motion's fps must be positive");
-  const std::string rig_name = target.bone_names.empty() ? "(empty)" : target.bone_names.front();
-  validate_rig(target, "retarget target rig '" + rig_name + "'");
+  // A rig has no name of its own: it is named by its root bone.
+  const std::string rig_name = "with root bone '" + (target.bone_names.empty() ? "(none)" : target.bone_names.front()) + "'";
+  validate_rig(target, "retarget target rig " + rig_name);
   const int n = target.bone_count();
 
   // Bones of the map on this rig.
@@ -66,7 +67,7 @@ RigAnimation retarget(const RotationMotion& source, const Rig& target, const Bon
     const int b = find_bone(target, map.bones[j]);
     if (b < 0)
       throw InvalidArgument("retarget: the bone map gives '" + map.bones[j] + "' for " + smpl_joint_names()[j] +
-                            ", which the rig '" + rig_name + "' does not have");
+                            ", which the rig " + rig_name + " does not have");
     if (joint_of[b] >= 0)
       throw InvalidArgument("retarget: bone '" + target.bone_names[b] + "' is mapped to both " +
                             smpl_joint_names()[joint_of[b]] + " and " + smpl_joint_names()[j]);
@@ -77,7 +78,7 @@ RigAnimation retarget(const RotationMotion& source, const Rig& target, const Bon
   for (int j : {kPelvis, kLeftHip, kRightHip, kLeftKnee, kRightKnee, kLeftAnkle, kRightAnkle})
     if (idx[j] < 0) missing.push_back(j);
   if (!missing.empty())
-    throw InvalidArgument("retarget onto rig '" + rig_name + "': the bone map leaves " + joint_list(missing) +
+    throw InvalidArgument("retarget onto the rig " + rig_name + ": the bone map leaves " + joint_list(missing) +
                           " unmapped (the pelvis, both hips, knees and ankles are required)");
 
   // Rest poses: the target's world frames, the source's T-pose positions.
@@ -103,7 +104,7 @@ RigAnimation retarget(const RotationMotion& source, const Rig& target, const Bon
   const glm::vec3 across_t = rest_pos[idx[kLeftHip]] - rest_pos[idx[kRightHip]];
   const glm::vec3 across_s = source_rest[kLeftHip] - source_rest[kRightHip];
   if (glm::length(across_t) < 1e-5f)
-    throw InvalidArgument("retarget onto rig '" + rig_name + "': the two hip bones sit at the same point");
+    throw InvalidArgument("retarget onto the rig " + rig_name + ": the two hip bones sit at the same point");
   const glm::quat body = glm::normalize(
       glm::quat_cast(frame_from(across_s, up_s) * glm::transpose(frame_from(across_t, up_t))));
 
@@ -147,7 +148,7 @@ RigAnimation retarget(const RotationMotion& source, const Rig& target, const Bon
   const float target_hip = straight_leg_height(rest_pos[idx[kPelvis]], t_hip, t_knee, t_ankle, target_feet);
   if (!(source_hip > 0.0f)) throw InvalidArgument("retarget: the source skeleton's pelvis is not above its feet");
   if (!(target_hip > 0.0f) || !(rest_pos[idx[kPelvis]].y > target_feet))
-    throw InvalidArgument("retarget onto rig '" + rig_name + "': the pelvis is not above the feet in the rest pose");
+    throw InvalidArgument("retarget onto the rig " + rig_name + ": the pelvis is not above the feet in the rest pose");
   const float scale = target_hip / source_hip;
   // Floor: the lowest rest point of the feet (ankle subtrees), unless the rig already stands on y = 0.
   std::vector<char> in_feet(n, 0);

@@ -1,10 +1,13 @@
 #include "umf/retarget/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 
+#include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
 #include <nlohmann/json.hpp>
 
 #include "umf/atomic_file.h"
@@ -102,12 +105,28 @@ std::string scene_to_json(const Scene& scene) {
   return j.dump() + "\n";
 }
 
+namespace {
+
+// The JSON library's message without its "[json.exception.type_error.302] " tag.
+std::string without_tag(const json::exception& e) {
+  const std::string what = e.what();
+  const auto end = what.find("] ");
+  return what.rfind("[json.exception.", 0) == 0 && end != std::string::npos ? what.substr(end + 2) : what;
+}
+
+// Every value of a JSON array row is a number.
+bool all_numbers(const json& row) {
+  return std::all_of(row.begin(), row.end(), [](const json& v) { return v.is_number(); });
+}
+
+}  // namespace
+
 Scene scene_from_json(const std::string& text, const std::string& where) {
   json j;
   try {
     j = json::parse(text);
   } catch (const json::parse_error& e) {
-    throw DataError(where, std::string("not valid JSON: ") + e.what());
+    throw DataError(where, "not valid JSON: " + without_tag(e));
   }
   Scene s;
   try {
@@ -126,6 +145,7 @@ Scene scene_from_json(const std::string& text, const std::string& where) {
     for (size_t a = 0; a < j["agents"].size(); ++a) {
       const json& ja = j["agents"][a];
       std::string who = "agent " + std::to_string(a + 1);
+      if (!ja.is_object()) throw DataError(where, who + " is not an object");
       AgentMotion agent;
       agent.name = ja.value("name", "agent_" + std::to_string(a + 1));
       agent.joints.fps = s.fps;
@@ -146,7 +166,8 @@ Scene scene_from_json(const std::string& text, const std::string& where) {
       }
       if (ja.contains("foot_contacts"))
         for (const auto& row : ja["foot_contacts"]) {
-          if (!row.is_array() || row.size() != 4) throw DataError(where, who + " has a foot_contacts row without 4 values");
+          if (!row.is_array() || row.size() != 4 || !all_numbers(row))
+            throw DataError(where, who + " has a foot_contacts row that is not 4 numbers");
           agent.contacts.push_back({row[0].get<float>(), row[1].get<float>(), row[2].get<float>(), row[3].get<float>()});
         }
       if (ja.contains("rotations_6d"))
@@ -154,9 +175,16 @@ Scene scene_from_json(const std::string& text, const std::string& where) {
           if (!f.is_array() || f.size() != kNumJoints) throw DataError(where, who + " has a rotations_6d frame without 22 joints");
           JointRotations r{};
           for (int k = 0; k < kNumJoints; ++k) {
-            if (!f[k].is_array() || f[k].size() != 6) throw DataError(where, who + " has a 6D rotation without 6 values");
+            if (!f[k].is_array() || f[k].size() != 6 || !all_numbers(f[k]))
+              throw DataError(where, who + " has a 6D rotation that is not 6 numbers");
             float six[6];
             for (int c = 0; c < 6; ++c) six[c] = f[k][c].get<float>();
+            // The two columns must span a plane: zeros (or parallel columns) give no rotation.
+            const glm::vec3 first(six[0], six[1], six[2]), second(six[3], six[4], six[5]);
+            if (!(glm::length(glm::cross(first, second)) > 1e-6f * glm::length(first) * glm::length(second)) ||
+                !(glm::length(first) > 0.0f))
+              throw DataError(where, who + " frame " + std::to_string(agent.rotations.size()) + " joint " +
+                                         smpl_joint_names()[k] + ": degenerate 6D rotation");
             r[k] = rotation_from_6d(six);
           }
           agent.rotations.push_back(r);
@@ -164,7 +192,7 @@ Scene scene_from_json(const std::string& text, const std::string& where) {
       s.agents.push_back(std::move(agent));
     }
   } catch (const json::exception& e) {
-    throw DataError(where, std::string("malformed scene: ") + e.what());
+    throw DataError(where, "malformed scene: " + without_tag(e));
   }
   validate_scene(s, where);
   return s;

@@ -15,7 +15,9 @@ void add_data_synth_command(CLI::App& data) {
   auto options = std::make_shared<CorpusOptions>();
   CLI::App* cmd = data.add_subcommand("synth", "Generate the synthetic corpus (HumanML3D singles, InterHuman pairs, groups)");
   cmd->add_option("--out", options->out_dir, "Output folder")->required();
-  cmd->add_option("--seed", options->seed, "Corpus seed; the same seed gives byte-identical files")->capture_default_str();
+  cmd->add_option("--seed", options->seed, "Corpus seed; the same seed gives byte-identical files")
+      ->capture_default_str()
+      ->check(unsigned_64());
   cmd->add_option("--singles", options->singles, "Single-person clips (HumanML3D format, 20 fps)")
       ->capture_default_str()->check(at_least(0));
   cmd->add_option("--pairs", options->pairs, "Two-person scenes (InterHuman format, 30 fps)")

@@ -14,6 +14,7 @@
 #include "umf/atomic_file.h"
 #include "umf/core/error.h"
 #include "umf/eval/evaluation.h"
+#include "number_checks.h"
 
 namespace umf::cli {
 namespace {
@@ -92,8 +93,8 @@ void add_eval_command(CLI::App& app) {
   cmd->add_flag("!--no-solve", e.solve_skeleton,
                 "Measure the decoder's own joints, without the generator's bone-length-true solve and planted feet");
   cmd->add_option("--generation-batch", e.generation_batch, "Scenes per pass of the networks")->capture_default_str();
-  cmd->add_option("--seed", e.seed, "Seed of captions, batches and noise")->capture_default_str();
-  cmd->add_option("--threads", e.threads, "CPU threads (0: torch's default)")->capture_default_str();
+  cmd->add_option("--seed", e.seed, "Seed of captions, batches and noise")->capture_default_str()->check(unsigned_64());
+  cmd->add_option("--threads", e.threads, "CPU threads (0: torch's default)")->capture_default_str()->check(at_least(0));
   cmd->add_option("--json", o->json_out, "Also write the report as JSON");
   cmd->add_option("--csv", o->csv_out, "Also write the report as CSV");
   cmd->add_flag("--quiet", o->quiet, "No progress output");

@@ -12,6 +12,7 @@
 #include "progress_bar.h"
 #include "umf/eval/evaluation.h"
 #include "umf/eval/evaluator.h"
+#include "number_checks.h"
 
 namespace umf::cli {
 namespace {
@@ -86,8 +87,8 @@ void add_evaluator_commands(CLI::App& app) {
   train->add_option("--temperature", o.temperature, "Softmax temperature of the contrastive loss")->capture_default_str();
   train->add_option("--checkpoint-every", o.checkpoint_every, "Steps between checkpoints")->capture_default_str();
   train->add_option("--max-clips", o.max_clips, "At most this many clips per data set (-1: all)")->capture_default_str();
-  train->add_option("--seed", o.seed, "Seed of the weights and batches")->capture_default_str();
-  train->add_option("--threads", o.threads, "CPU threads")->capture_default_str();
+  train->add_option("--seed", o.seed, "Seed of the weights and batches")->capture_default_str()->check(unsigned_64());
+  train->add_option("--threads", o.threads, "CPU threads")->capture_default_str()->check(at_least(1));
   train->add_flag("--resume", o.resume, "Continue the checkpoint in --work");
   train->add_option("--init-from", o.init_from, "An evaluator file to start from (weights, sizes, vocabulary)");
   train->add_flag("--quiet", t->quiet, "No progress output");
@@ -103,7 +104,7 @@ void add_evaluator_commands(CLI::App& app) {
   check->add_option("--replications", c->replications, "Replications for the 95% intervals")->capture_default_str();
   check->add_option("--batch-singles", c->batch_singles, "R-precision batch, one person")->capture_default_str();
   check->add_option("--batch-pairs", c->batch_pairs, "R-precision batch, two people")->capture_default_str();
-  check->add_option("--seed", c->seed, "Seed of the batch shuffles")->capture_default_str();
+  check->add_option("--seed", c->seed, "Seed of the batch shuffles")->capture_default_str()->check(unsigned_64());
   check->callback([c]() { run_evaluator_check(*c); });
 }
 

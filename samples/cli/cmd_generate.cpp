@@ -12,6 +12,7 @@
 #include "precision_option.h"
 #include "progress_bar.h"
 #include "umf/generator.h"
+#include "number_checks.h"
 
 namespace umf::cli {
 namespace {
@@ -50,6 +51,7 @@ void run_generate(GenerateOptions& o) {
   require_writable_output(o.out);
   if (!o.export_options.rig.empty() && !std::filesystem::is_regular_file(o.export_options.rig))
     throw DataError(o.export_options.rig, "no such rig file");
+  o.export_options = checked_export_flags(o.out, o.export_options);
   if (!o.pflow_steps.empty()) std::tie(o.params.pflow_low_steps, o.params.pflow_high_steps) = parse_step_pair(o.pflow_steps);
   o.params.bf16 = o.precision == "bf16";
   std::string model_path = o.model.empty() ? default_model_path() : o.model;
@@ -78,7 +80,9 @@ void add_generate_command(CLI::App& app) {
   cmd->add_option("--prompt", o->params.prompt, "What the people do")->required();
   cmd->add_option("--agents", o->params.agents, "Number of people")->capture_default_str();
   cmd->add_option("--seconds", o->params.seconds, "Duration in seconds")->capture_default_str();
-  cmd->add_option("--seed", o->params.seed, "Random seed (same seed, same bytes)")->capture_default_str();
+  cmd->add_option("--seed", o->params.seed, "Random seed (same seed, same bytes)")
+      ->capture_default_str()
+      ->check(unsigned_64());
   cmd->add_option("--out", o->out, "Output file: .json (the scene), .bvh (one per agent), .fbx, .gltf or .glb")->required();
   cmd->add_option("--model", o->model, "Model file (default: $UMF_MODEL or the embedded default)");
   cmd->add_option("--pflow-steps", o->pflow_steps, "P-Flow steps LOW,HIGH (default 45,5)");
@@ -93,7 +97,7 @@ void add_generate_command(CLI::App& app) {
                 "Keep the model's placement even where people overlap (default: shift them apart)");
   cmd->add_flag("!--no-solve", o->params.solve_skeleton,
                 "Write the decoder's joints as they are (default: solved onto a bone-length-true skeleton, feet planted)");
-  cmd->add_option("--threads", o->params.threads, "CPU threads (0: all cores)")->capture_default_str();
+  cmd->add_option("--threads", o->params.threads, "CPU threads (0: all cores)")->capture_default_str()->check(at_least(0));
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   add_export_flags(cmd, o->export_options);
   cmd->callback([o]() { run_generate(*o); });

@@ -13,6 +13,7 @@
 #include "progress_bar.h"
 #include "umf/core/error.h"
 #include "umf/model/trainer.h"
+#include "number_checks.h"
 
 namespace umf::cli {
 namespace {
@@ -144,8 +145,8 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--flow-lr", t.flow_lr, "Flow learning rate")->capture_default_str();
   cmd->add_option("--checkpoint-every", t.checkpoint_every, "Steps between checkpoints")->capture_default_str();
   cmd->add_option("--max-clips", t.max_clips, "Use at most this many clips per data set (-1: all)")->capture_default_str();
-  cmd->add_option("--seed", t.seed, "Seed of every batch and noise draw")->capture_default_str();
-  cmd->add_option("--threads", t.threads, "CPU threads")->capture_default_str();
+  cmd->add_option("--seed", t.seed, "Seed of every batch and noise draw")->capture_default_str()->check(unsigned_64());
+  cmd->add_option("--threads", t.threads, "CPU threads")->capture_default_str()->check(at_least(1));
   cmd->add_option("--init-from", t.init_from,
                   "A finished model whose weights, normalisation and vocabulary seed the run; stages not in "
                   "--stages and before the last listed one are taken from it (later ones are left out); a run "

@@ -22,4 +22,18 @@ inline CLI::Validator at_least(double least) {
       "NUMBER >= " + bound.str());
 }
 
+// A whole number in [0, 2^64 - 1] written in digits: CLI11 alone turns "-1"
+// and anything too large into 2^64 - 1 without a word.
+inline CLI::Validator unsigned_64() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        const bool digits = !text.empty() && text.size() <= 20 &&
+                            text.find_first_not_of("0123456789") == std::string::npos;
+        // 20 digits fit only up to 18446744073709551615.
+        if (digits && (text.size() < 20 || text <= "18446744073709551615")) return {};
+        return "must be a whole number from 0 to 18446744073709551615, got '" + text + "'";
+      },
+      "UINT64");
+}
+
 }  // namespace umf::cli

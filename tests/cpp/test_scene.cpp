@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <glm/gtx/quaternion.hpp>
 
 #include "umf/error.h"
@@ -83,6 +84,24 @@ TEST(SceneJson, BadScenesNameTheProblem) {
   std::string nan_scene = good;
   nan_scene.replace(nan_scene.find("\"positions\":[[[") + 15, 1, "NaN,");
   expect_error(nan_scene, "not valid JSON");
+  // The JSON library's own tags ("[json.exception.parse_error.101]") stay out of the message.
+  try {
+    scene_from_json("{not json", "bad.json");
+  } catch (const DataError& e) {
+    EXPECT_EQ(std::string(e.what()).find("json.exception"), std::string::npos) << e.what();
+  }
+  nlohmann::json numbers_for_agents = nlohmann::json::parse(good);
+  numbers_for_agents["agents"] = {1, 2};
+  expect_error(numbers_for_agents.dump(), "agent 1 is not an object");
+  // The first agent's first contact row and first rotation, spoiled.
+  std::string contacts = good;
+  const size_t contact = contacts.find("\"foot_contacts\":[[") + 18;
+  contacts.replace(contact, contacts.find(',', contact) - contact, "\"x\"");
+  expect_error(contacts, "agent 1 has a foot_contacts row that is not 4 numbers");
+  std::string rotation = good;
+  const size_t six = rotation.find("\"rotations_6d\":[[[") + 18;
+  rotation.replace(six, rotation.find(']', six) - six, "0,0,0,0,0,0");
+  expect_error(rotation, "agent 1 frame 0 joint pelvis: degenerate 6D rotation");
   Scene s = two_agent_scene(3);
   s.agents[1].joints.frames.pop_back();
   EXPECT_THROW(scene_to_json(s), DataError);
@@ -100,4 +119,19 @@ TEST(SceneJson, UnwritablePathLeavesNothing) {
   Scene s = two_agent_scene(2);
   EXPECT_THROW(write_scene_json("/nonexistent-folder/x.json", s), DataError);
   EXPECT_FALSE(std::filesystem::exists("/nonexistent-folder/x.json"));
+  // A folder where the file should go is named as such (not by a stale errno).
+  const auto folder = std::filesystem::path(temp_path("a_folder.json"));
+  std::filesystem::create_directories(folder / "inside");
+  try {
+    write_scene_json(folder.string(), s);
+    ADD_FAILURE() << "wrote over a folder";
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("it is a folder"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(std::filesystem::is_directory(folder / "inside"));
+  std::vector<std::filesystem::path> left;
+  for (const auto& entry : std::filesystem::directory_iterator(folder.parent_path()))
+    if (entry.path().filename().string().rfind("umf_test_scene_a_folder.json.", 0) == 0) left.push_back(entry.path());
+  EXPECT_TRUE(left.empty()) << "a temporary file was left: " << left.front();
+  std::filesystem::remove_all(folder);
 }

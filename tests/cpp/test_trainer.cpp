@@ -13,6 +13,8 @@
 #include <random>
 #include <sstream>
 
+#include <limits>
+
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -1022,12 +1024,19 @@ TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {
   q = p;
   q.seconds = 5.0f;
   EXPECT_NE(message(q).find("seconds must be between"), std::string::npos);
+  EXPECT_NE(message(q).find("got 5"), std::string::npos) << "the value as typed, not 5.000000";
   q = p;
   q.sflow_steps = 0;
-  EXPECT_NE(message(q).find("step budgets"), std::string::npos);
+  EXPECT_NE(message(q).find("S-Flow steps must be at least 1, got 0"), std::string::npos);
+  q = p;
+  q.pflow_high_steps = 0;
+  EXPECT_NE(message(q).find("P-Flow steps must be"), std::string::npos);
   q = p;
   q.sflow_guidance = -1.0f;
-  EXPECT_NE(message(q).find("S-Flow guidance must be a non-negative number"), std::string::npos);
+  EXPECT_NE(message(q).find("S-Flow guidance must be a finite number >= 0, got -1"), std::string::npos);
+  q = p;
+  q.guidance = std::numeric_limits<float>::infinity();
+  EXPECT_NE(message(q).find("guidance must be a finite number >= 0, got inf"), std::string::npos);
 
   std::atomic<bool> cancel{true};
   p.cancel = &cancel;

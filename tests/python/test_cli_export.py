@@ -156,6 +156,12 @@ def test_bad_exports_fail_clearly_and_write_nothing(run_umf, real_scene, tmp_pat
         (("--out", tmp_path / "x.abc"), 2, ".abc"),
         (("--out", tmp_path / "x.bvh", "--format", "fbx"), 2, "--format"),
         (("--out", tmp_path / "glb.glb", "--z-up"), 2, "Y-up"),
+        (("--out", tmp_path / "x.bvh", "--format", "xyz"), 2, "--format must be json, bvh, fbx, gltf or glb, got 'xyz'"),
+        # Flags that would do nothing for the output are refused, not ignored.
+        (("--out", tmp_path / "x.json", "--z-up", "--in-place"), 2, "--in-place, --z-up do nothing"),
+        (("--out", tmp_path / "x.json", "--rig", CMU_BVH), 2, "--rig does nothing"),
+        (("--out", tmp_path / "x.fbx", "--bvh-cm"), 2, "--bvh-cm does nothing"),
+        (("--out", tmp_path / "x.bvh", "--map", "cmu"), 2, "--map applies with --rig only"),
     ]
     for args, code, words in cases:
         result = run_umf("export", "--scene", scene, *args)

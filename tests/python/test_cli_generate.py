@@ -2,9 +2,12 @@
 -> `umf generate`; the JSON scene format, determinism, and every documented
 bad input."""
 import json
+import pathlib
 
 import numpy as np
 import pytest
+
+CMU_BVH = pathlib.Path("/usr/share/assimp/models/BVH/01_01.bvh")
 
 
 @pytest.fixture(scope="module")
@@ -78,13 +81,32 @@ def test_people_are_kept_apart_by_whole_body_shifts(run_umf, model, tmp_path):
     (["--seconds", "0.1"], "seconds must be between"),
     (["--seconds", "600"], "seconds must be between"),
     (["--pflow-steps", "5"], "--pflow-steps must be LOW,HIGH"),
+    (["--sflow-steps", "0"], "S-Flow steps must be at least 1, got 0"),
+    (["--seed", "-1"], "--seed: must be a whole number from 0 to 18446744073709551615, got '-1'"),
+    (["--seed", "18446744073709551616"], "got '18446744073709551616'"),
+    (["--threads", "-3"], "must be at least 0, got -3"),
+    (["--guidance", "inf"], "guidance must be a finite number >= 0, got inf"),
+    # Export problems are found before the motion is generated.
+    (["--z-up", "--out-ext", ".glb"], "Y-up"),
+    (["--rig", CMU_BVH, "--map", "bogus", "--out-ext", ".fbx"], "unknown bone map preset 'bogus'"),
+    (["--bvh-cm", "--out-ext", ".json"], "--bvh-cm does nothing"),
 ])
 def test_bad_arguments_exit_2_and_write_nothing(run_umf, model, tmp_path, args, needle):
-    out = tmp_path / "bad.json"
-    result = run_umf("generate", "--prompt", "a person walks", "--out", out, "--model", model, "--quiet", *args)
+    args = list(args)
+    extension = ".json"
+    if "--out-ext" in args:
+        at = args.index("--out-ext")
+        extension = args[at + 1]
+        del args[at:at + 2]
+    out = tmp_path / ("bad" + extension)
+    if "--seconds" not in args:
+        args += ["--seconds", "2"]  # within the tiny model's range, so that the case's own check answers
+    # Without --quiet: a refusal before any work prints no progress.
+    result = run_umf("generate", "--prompt", "a person walks", "--out", out, "--model", model, *args)
     assert result.returncode == 2, result.stderr
     assert needle in result.stderr
-    assert not out.exists()
+    assert "generate [" not in result.stderr, "refused only after generating"
+    assert not list(tmp_path.iterdir())
 
 
 def test_empty_prompt(run_umf, model, tmp_path):

@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <sstream>
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
@@ -255,15 +256,24 @@ class ModelGenerator : public Generator {
       throw InvalidArgument("agents must be between 1 and " + std::to_string(mi.max_agents) + ", got " +
                             std::to_string(p.agents));
     if (!(p.seconds >= mi.min_seconds && p.seconds <= mi.max_seconds))
-      throw InvalidArgument("seconds must be between " + std::to_string(mi.min_seconds).substr(0, 4) + " and " +
-                            std::to_string(mi.max_seconds).substr(0, 4) + " for this model, got " +
-                            std::to_string(p.seconds));
-    if (p.pflow_low_steps < 0 || p.pflow_high_steps < 1 || p.sflow_steps < 1)
-      throw InvalidArgument("step budgets must be positive (P-Flow low may be 0 for full resolution only)");
+      throw InvalidArgument("seconds must be between " + plain_number(mi.min_seconds) + " and " +
+                            plain_number(mi.max_seconds) + " for this model, got " + plain_number(p.seconds));
+    if (p.pflow_low_steps < 0 || p.pflow_high_steps < 1)
+      throw InvalidArgument("P-Flow steps must be LOW >= 0 and HIGH >= 1 (LOW 0: full resolution only), got " +
+                            std::to_string(p.pflow_low_steps) + "," + std::to_string(p.pflow_high_steps));
+    if (p.sflow_steps < 1)
+      throw InvalidArgument("S-Flow steps must be at least 1, got " + std::to_string(p.sflow_steps));
     if (!(p.guidance >= 0.0f) || !std::isfinite(p.guidance))
-      throw InvalidArgument("guidance must be a non-negative number");
+      throw InvalidArgument("guidance must be a finite number >= 0, got " + plain_number(p.guidance));
     if (!(p.sflow_guidance >= 0.0f) || !std::isfinite(p.sflow_guidance))
-      throw InvalidArgument("S-Flow guidance must be a non-negative number");
+      throw InvalidArgument("S-Flow guidance must be a finite number >= 0, got " + plain_number(p.sflow_guidance));
+  }
+
+  // 6, 0.5, 1e+09, nan: as a user would type it, not std::to_string's 6.000000.
+  static std::string plain_number(double value) {
+    std::ostringstream text;
+    text << value;
+    return text.str();
   }
 
   LoadedModel m_;

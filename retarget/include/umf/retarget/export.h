@@ -47,6 +47,13 @@ RotationMotion export_motion(const AgentMotion& agent, const ExportOptions& opti
 // that does not fit the rig.
 std::vector<RigAnimation> scene_animations(const Scene& scene, const ExportOptions& options);
 
+// Everything export_scene would refuse about `path` and the options, checked
+// before a scene exists (so that `umf generate` fails before generating): the
+// format of the extension, Z-up with glTF, and with a rig, the rig file and
+// its bone map. Returns the options with the rig read into `rig_data`.
+// Throws as export_scene does.
+ExportOptions checked_export_options(const std::string& path, ExportOptions options);
+
 // Writes the scene to `path` in the format of its extension and returns the
 // files written. BVH holds one skeleton, so a scene of N > 1 agents becomes
 // N files "<stem>_<agent name>.bvh" beside `path`. Everything is computed and

@@ -2,20 +2,24 @@
 
     blender -b --factory-startup --python-exit-code 1 -P samples/blender_batch.py -- \
         --prompts FILE --agents N --out DIR [--seconds S] [--seed N] [--quality fast|default|high] \
-        [--render] [--export fbx,bvh,glb] [--model PATH]
+        [--render] [--export fbx,bvh,glb] [--model PATH] [--threads N]
 
 For line i of FILE the job "<i>_<words>" generates the scene, builds one
 armature and body per agent (the add-on's own modules), and writes what was
-asked for into DIR: <job>.png (a Workbench still, 320x240, camera framing
-every agent over a ground plane), <job>.fbx, <job>.glb, <job>.bvh (or one
-<job>_<agent>.bvh per agent). Lines starting with '#' are comments. A bad
-line (blank, or one whose generation fails) is reported and skipped; the exit
-code is 1 when any job failed. Jobs whose outputs all exist are skipped, so
-an interrupted batch can simply be run again.
+asked for (--render, --export or both; neither is an error) into DIR:
+<job>.png (a Workbench still, 320x240, camera framing every agent over a
+ground plane), <job>.fbx, <job>.glb, <job>.bvh (or one <job>_<agent>.bvh per
+agent). Lines starting with '#' are comments. A bad line (blank, or one whose
+generation fails) is reported and skipped; the exit code is 1 when any job
+failed. Jobs whose outputs all exist are skipped, so an interrupted batch can
+simply be run again. Bad arguments (no such prompts file, an output folder
+that cannot be made) stop it before anything is written, with exit code 1.
 
 The compiled `umf` module comes from the add-on's lib/ folder, from
-$UMF_PYTHON_PATH (a build's python/ folder) or from sys.path; else the `umf`
-command line ($UMF_BIN or PATH) is used.
+$UMF_PYTHON_PATH (a build's python/ folder), from sys.path or from this
+checkout's build/python (where scripts/build.sh builds it); else the `umf`
+command line ($UMF_BIN or PATH) is used. --threads 0 (the default) uses every
+core.
 """
 import argparse
 import math
@@ -28,10 +32,19 @@ import bpy
 from mathutils import Vector
 
 sys.dont_write_bytecode = True  # the add-on is imported from the source tree: leave it clean
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "blender_addon"))
+REPO_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(REPO_DIR, "blender_addon"))
+# This checkout's build as the last resort: the add-on's lib/, $UMF_PYTHON_PATH and sys.path come first.
+sys.path.append(os.path.join(REPO_DIR, "build", "python"))
 from umf_blender import build_scene, engine, generate_ops, rig_math  # noqa: E402
 
 EXPORT_EXTENSIONS = {"fbx": ".fbx", "bvh": ".bvh", "glb": ".glb", "gltf": ".glb"}
+
+
+def fail(message):
+    """One line and exit code 1 (no traceback) for what stops the whole batch."""
+    print(f"batch: {message}")
+    sys.exit(1)
 
 
 def parse_args():
@@ -46,11 +59,16 @@ def parse_args():
     p.add_argument("--render", action="store_true", help="render a still per job")
     p.add_argument("--export", default="", help="comma-separated: fbx, bvh, glb")
     p.add_argument("--model", default="", help="model file (default: $UMF_MODEL or the default model)")
+    p.add_argument("--threads", type=int, default=0, help="CPU threads for generation (default 0: all cores)")
     args = p.parse_args(argv)
     args.formats = [f.strip().lower() for f in args.export.split(",") if f.strip()]
     unknown = [f for f in args.formats if f not in EXPORT_EXTENSIONS]
     if unknown:
         p.error(f"unknown export format(s): {', '.join(unknown)} (use fbx, bvh, glb)")
+    if not args.render and not args.formats:
+        fail("nothing to write: give --render, --export fbx,bvh,glb or both")
+    if args.threads < 0:
+        fail(f"--threads must be 0 (all cores) or more, got {args.threads}")
     return args
 
 
@@ -115,7 +133,7 @@ def frame_camera(scene, collection, points):
 
 def run_job(eng, args, name, prompt, out_dir):
     request = engine.Request(prompt=prompt, agents=args.agents, seconds=args.seconds, seed=args.seed,
-                             quality=args.quality.upper(), model_path=args.model)
+                             quality=args.quality.upper(), model_path=args.model, threads=args.threads)
     scene_handle = eng.generate(request)
     animations = eng.animations(scene_handle)
     scene = bpy.context.scene
@@ -138,19 +156,26 @@ def run_job(eng, args, name, prompt, out_dir):
 
 def main():
     args = parse_args()
-    os.makedirs(args.out, exist_ok=True)
+    try:
+        with open(args.prompts) as f:
+            lines = f.read().splitlines()
+    except OSError as e:
+        fail(f"cannot read the prompts file {args.prompts}: {e.strerror}")
+    try:
+        eng = engine.Engine()
+    except engine.EngineError as e:
+        fail(str(e))
+    # Created only once the arguments are known good.
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as e:
+        fail(f"cannot create the output folder {args.out}: {e.strerror}")
     if not bpy.data.filepath:
         # The factory scene's cube, light and camera would stand in the shot; a
         # .blend given on the command line is kept as the stage.
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    with open(args.prompts) as f:
-        lines = f.read().splitlines()
-    try:
-        eng = engine.Engine()
-    except engine.EngineError as e:
-        print(f"batch: {e}")
-        sys.exit(1)
-    print(f"batch: {len(lines)} lines, backend {eng.name}")
+    threads = f"{args.threads} threads" if args.threads else "all cores"
+    print(f"batch: {len(lines)} lines, backend {eng.name}, {threads}")
     failed, done, skipped = [], 0, 0
     for index, line in enumerate(lines, start=1):
         prompt = line.strip()

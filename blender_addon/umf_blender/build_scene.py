@@ -10,6 +10,7 @@ from mathutils import Quaternion, Vector
 from . import rig_math
 
 COLLECTION_PROP = "umf_scene_json"  # the generated scene's JSON, for export and retargeting later
+CREATED_PROP = "umf_created"  # on materials and actions the add-on made: only these are removed once unused
 MIN_BONE_LENGTH = 0.03
 
 
@@ -80,19 +81,32 @@ def new_collection(name, parent=None):
     return collection
 
 
+def mark_created(datablock):
+    datablock[CREATED_PROP] = True
+    return datablock
+
+
+def remove_if_unused(datablock, blend_data_collection):
+    """Removes a material or action the add-on made once nothing uses it; the user's own stay."""
+    if datablock is not None and datablock.users == 0 and datablock.get(CREATED_PROP):
+        blend_data_collection.remove(datablock)
+
+
 def remove_collection(collection):
-    """The collection with its objects and their armature, mesh and action data."""
+    """The collection with its objects and their armature, mesh, material and action data."""
     for obj in list(collection.objects):
         data = obj.data
         action = obj.animation_data.action if obj.animation_data else None
+        materials = list(data.materials) if isinstance(data, bpy.types.Mesh) else []
         bpy.data.objects.remove(obj, do_unlink=True)
-        if action is not None and action.users == 0:
-            bpy.data.actions.remove(action)
+        remove_if_unused(action, bpy.data.actions)
         if data is not None and data.users == 0:
             if isinstance(data, bpy.types.Armature):
                 bpy.data.armatures.remove(data)
             elif isinstance(data, bpy.types.Mesh):
                 bpy.data.meshes.remove(data)
+        for material in materials:
+            remove_if_unused(material, bpy.data.materials)
     bpy.data.collections.remove(collection)
 
 
@@ -153,7 +167,7 @@ def body_mesh(name, armature, anim, lengths, colour, collection):
     mesh = bpy.data.meshes.new(name)
     mesh.from_pydata(verts, [], faces)
     mesh.update()
-    material = bpy.data.materials.new(name)
+    material = mark_created(bpy.data.materials.new(name))
     material.diffuse_color = colour
     material.use_nodes = True
     bsdf = material.node_tree.nodes.get("Principled BSDF")
@@ -191,7 +205,7 @@ def key_animation(obj, anim, alignments, frame_start=1, action_name=None, root_l
     bone, location on bone 0) as one new action; returns the action."""
     basis, location = rig_math.pose_basis(anim, alignments)
     frames = frame_start + np.arange(basis.shape[0], dtype=np.float32)
-    action = bpy.data.actions.new(action_name or obj.name + "_action")
+    action = mark_created(bpy.data.actions.new(action_name or obj.name + "_action"))
     obj.animation_data_create()
     obj.animation_data.action = action
     for b, bone_name in enumerate(anim["bone_names"]):

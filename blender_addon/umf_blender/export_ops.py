@@ -6,7 +6,17 @@ import bpy
 
 from . import engine, jobs, preferences, retarget_ops
 
-EXTENSIONS = {"FBX": ".fbx", "GLTF": ".glb", "BVH": ".bvh"}
+# Per format, the extensions the core writes it for; the first is the one given to other names.
+EXTENSIONS = {"FBX": (".fbx",), "GLTF": (".glb", ".gltf"), "BVH": (".bvh",)}
+
+
+def with_format_extension(path, fmt):
+    """path with an extension of format fmt: kept if it has one, else its extension replaced, as
+    Blender's exporters do with check_extension (the core writes the format the extension names)."""
+    root, ext = os.path.splitext(path)
+    if not os.path.basename(path) or ext.lower() in EXTENSIONS[fmt]:
+        return path
+    return root + EXTENSIONS[fmt][0]
 
 
 def export_last(context, path, rig_object=None, bone_map="auto"):
@@ -36,7 +46,8 @@ class UMF_OT_export(bpy.types.Operator):
     bl_label = "Export"
     bl_description = "Write the last generated scene as BVH, FBX or glTF"
 
-    filepath: bpy.props.StringProperty(subtype="FILE_PATH")
+    # SKIP_SAVE: else the file browser reopens with the last name, whatever format is chosen now.
+    filepath: bpy.props.StringProperty(subtype="FILE_PATH", options={"SKIP_SAVE"})
     format: bpy.props.EnumProperty(items=[("FBX", "FBX", ""), ("GLTF", "glTF", ""), ("BVH", "BVH", "")],
                                    default="FBX")
     use_target_rig: bpy.props.BoolProperty(name="On Target Rig", default=False,
@@ -44,19 +55,27 @@ class UMF_OT_export(bpy.types.Operator):
 
     def invoke(self, context, event):
         self.format = context.scene.umf.export_format
-        if not self.filepath:
-            self.filepath = "umf_scene" + EXTENSIONS[self.format]
+        self.filepath = with_format_extension(self.filepath or "umf_scene", self.format)
         context.window_manager.fileselect_add(self)
         return {"RUNNING_MODAL"}
+
+    def check(self, context):
+        """The file browser calls this on every change: the name follows the chosen format."""
+        path = with_format_extension(self.filepath, self.format)
+        changed = path != self.filepath
+        self.filepath = path
+        return changed
 
     def execute(self, context):
         path = bpy.path.abspath(self.filepath)
         if not path:
             self.report({"ERROR"}, "No output file given")
             return {"CANCELLED"}
-        root, ext = os.path.splitext(path)
-        if ext.lower() not in (".fbx", ".glb", ".gltf", ".bvh"):
-            path = root + EXTENSIONS[self.format]
+        if not os.path.isdir(path):
+            path = with_format_extension(path, self.format)
+        if os.path.isdir(path):
+            self.report({"ERROR"}, f"{path} is a folder: give a file name")
+            return {"CANCELLED"}
         s = context.scene.umf
         try:
             written = export_last(context, path, s.target_rig if self.use_target_rig else None, s.bone_map)

@@ -24,7 +24,8 @@ def scene_json_text(scene):
 
 
 def apply_job(context, job):
-    """Main thread: the job's animations become armatures in a new collection."""
+    """Main thread: the job's animations become armatures in a new collection;
+    returns it, the armatures and the prompt's words the model does not know."""
     s = context.scene.umf
     s.generation_count += 1
     prefix = f"UMF{s.generation_count}"
@@ -37,7 +38,7 @@ def apply_job(context, job):
     unknown = list(getattr(job.scene, "unknown_words", []))
     s.status = f"{len(armatures)} agents, {len(job.animations[0]['rotations'])} frames" + (
         f"; unknown words: {' '.join(unknown)}" if unknown else "")
-    return collection, armatures
+    return collection, armatures, unknown
 
 
 def redraw_panels():
@@ -83,8 +84,11 @@ class UMF_OT_generate(bpy.types.Operator):
             context.scene.umf.status = job.error
             self.report({"WARNING"} if job.cancelled else {"ERROR"}, job.error)
             return {"CANCELLED"}
-        collection, armatures = apply_job(context, job)
+        collection, armatures, unknown = apply_job(context, job)
         self.report({"INFO"}, f"Generated {len(armatures)} agents in '{collection.name}'")
+        if unknown:
+            # Generated all the same, so a warning: the motion may not show what those words ask for.
+            self.report({"WARNING"}, f"Words the model does not know: {', '.join(unknown)}")
         retarget_after_generate(context, self)
         return {"FINISHED"}
 

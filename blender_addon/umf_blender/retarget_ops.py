@@ -65,9 +65,11 @@ def bake_onto_armature(obj, anim, frame_start=1):
     roots = [i for i, n in enumerate(names) if n in obj.data.bones and obj.data.bones[n].parent is None]
     basis, location = rig_math.pose_basis_on_rig(anim, roots)
     frames = frame_start + np.arange(basis.shape[0], dtype=np.float32)
-    action = bpy.data.actions.new(f"{obj.name}_umf_{anim['name']}")
+    action = build_scene.mark_created(bpy.data.actions.new(f"{obj.name}_umf_{anim['name']}"))
     obj.animation_data_create()
+    previous = obj.animation_data.action
     obj.animation_data.action = action
+    build_scene.remove_if_unused(previous, bpy.data.actions)  # an earlier bake's, not the user's own action
     for b, name in enumerate(names):
         pose_bone = obj.pose.bones.get(name)
         if pose_bone is None:

@@ -7,8 +7,10 @@ Blender's own importers reading the files back.
 Checks: a 2-agent generation exports to .fbx, .glb and .bvh (one per agent);
 each file imported into an empty scene (FBX, glTF, BVH importers) has one
 armature per agent whose bone heads at every 4th frame are within 1 cm of the
-rig_animations FK (the motion the add-on keyed); exporting before anything
-was generated or into a missing folder is a report. Through the command-line
+rig_animations FK (the motion the add-on keyed); the file written is of the
+chosen format whatever the name's extension (fixed to match, also in the
+file browser, which does not keep a stale name); exporting before anything
+was generated, into a missing folder or onto a folder is a report. Through the command-line
 backend as well: the BVH export returns one file per agent, and the panel's
 bone map reaches the exporter (the Mixamo map on Blender's metarig is the
 core's error, the Rigify map writes the file).
@@ -76,6 +78,30 @@ def check_subprocess_backend(scene, out_dir):
         jobs.forget_engines()
 
 
+def check_format_and_extension(out_dir):
+    """The chosen format wins over the name's extension; a folder is no file name."""
+    from umf_blender import export_ops  # noqa: PLC0415
+    stem = os.path.join(out_dir, "chosen")
+    assert bpy.ops.umf.export(filepath=stem + ".fbx", format="GLTF") == {"FINISHED"}
+    assert not os.path.exists(stem + ".fbx")
+    with open(stem + ".glb", "rb") as f:
+        assert f.read(4) == b"glTF", "not a binary glTF"
+    assert bpy.ops.umf.export(filepath=stem + ".gltf", format="GLTF") == {"FINISHED"}
+    with open(stem + ".gltf") as f:
+        assert '"asset"' in f.read(), "not a glTF JSON file"
+    assert bpy.ops.umf.export(filepath=stem + ".glb", format="FBX") == {"FINISHED"}
+    with open(stem + ".fbx", "rb") as f:
+        assert f.read(18) == b"Kaydara FBX Binary", "not a binary FBX"
+    # The file browser: a name follows a format picked there (check()), and none is remembered.
+    browser = type("ExportProperties", (), {"filepath": stem + ".fbx", "format": "BVH"})()
+    assert export_ops.UMF_OT_export.check(browser, bpy.context) and browser.filepath == stem + ".bvh"
+    assert bpy.ops.umf.export.get_rna_type().properties["filepath"].is_skip_save
+    folder = util.ensure_dir(os.path.join(out_dir, "folder.fbx"))
+    for path in (out_dir, out_dir + os.sep, folder):
+        print("report:", util.expect_report(bpy.ops.umf.export, "folder", filepath=path, format="FBX"))
+    assert not os.path.exists(out_dir + ".fbx") and os.listdir(folder) == []
+
+
 def main():
     addon_root, out_dir = util.script_args()[:2]
     util.ensure_dir(out_dir)
@@ -96,6 +122,7 @@ def main():
         files[fmt] = path
     bvh_files = [os.path.join(out_dir, f"scene_agent_{i}.bvh") for i in (1, 2)]
     assert all(os.path.isfile(p) for p in [files["FBX"], files["GLTF"], *bvh_files])
+    check_format_and_extension(out_dir)
     check_subprocess_backend(scene, out_dir)
 
     core_scene = umf.Scene.from_json(bpy.data.collections[scene.umf.last_collection]["umf_scene_json"])

@@ -6,11 +6,16 @@
 Checks: 3 agents give 3 keyed armatures (+ bodies) in one new collection,
 named per agent, frame range set; every bone head at every frame within 1 cm
 of the module's rig_animations FK for the same request (Y up -> Z up);
-regenerating replaces the previous collection; bad inputs (empty prompt,
+regenerating replaces the previous collection and removes the materials and
+actions the add-on made for it, never the user's; bad inputs (empty prompt,
 0 agents, agents above the model's maximum, a missing model) are reports
-and create nothing; unregister removes everything. Measures keyframing time
-for 10 agents x 300 frames and prompt-to-armatures time for 2 agents.
+and create nothing; words the model does not know are a warning naming them
+(the generation still happens); unregister removes everything. Measures
+keyframing time for 10 agents x 300 frames and prompt-to-armatures time for
+2 agents.
 """
+import contextlib
+import io
 import os
 import statistics
 import sys
@@ -74,11 +79,21 @@ def main():
     print(f"RESULT (info) max distance to the model's raw joints: {joint_error * 100:.2f} cm")
     assert worst < 0.01, f"bone heads off by {worst:.4f} m"
 
-    # Regenerate: the previous collection goes.
+    # Regenerate: the previous collection goes, with the add-on's materials and actions (nothing left with
+    # 0 users) but not the user's: one unused, one added to a generated body.
     old = collection.name
+    unused = bpy.data.materials.new("user_unused")
+    on_body = bpy.data.materials.new("user_on_body")
+    meshes[0].data.materials.append(on_body)
     scene.umf.seed = 6
     assert bpy.ops.umf.generate() == {"FINISHED"}
     assert old not in bpy.data.collections and scene.umf.last_collection in bpy.data.collections
+    assert unused.name in bpy.data.materials and on_body.name in bpy.data.materials
+    bpy.data.materials.remove(unused)
+    bpy.data.materials.remove(on_body)
+    orphans = [d.name for d in (*bpy.data.materials, *bpy.data.actions, *bpy.data.meshes, *bpy.data.armatures)
+               if d.users == 0]
+    assert not orphans, f"regenerating left unused data: {orphans}"
 
     # Bad inputs: reports, nothing created.
     before = len(bpy.data.collections)
@@ -97,6 +112,7 @@ def main():
     os.environ["UMF_MODEL"] = model
     assert len(bpy.data.collections) == before
 
+    check_unknown_words(scene, umf, model)
     check_panel_draw(scene)
     check_worker_thread_path(scene)
     check_subprocess_backend(engine, umf, model)
@@ -107,6 +123,23 @@ def main():
     assert not hasattr(bpy.types.Scene, "umf") and not hasattr(bpy.types, "UMF_OT_generate")
     assert not hasattr(bpy.types, "UMF_PT_generate")
     print("add-on generate: all checks passed")
+
+
+def check_unknown_words(scene, umf, model):
+    """Words the model does not know: a WARNING report naming them, and the scene generated all the same."""
+    prompt = "a person zzqxv waves blorft"
+    unknown = umf.Generator(model).unknown_words(prompt)
+    assert "zzqxv" in unknown and "blorft" in unknown, unknown
+    util.set_generation(scene, prompt=prompt, agents=2, seconds=2.0, seed=3, quality="FAST")
+    before = scene.umf.last_collection
+    reports = io.StringIO()
+    with contextlib.redirect_stdout(reports):  # -b prints operator reports through Python's stdout
+        assert bpy.ops.umf.generate() == {"FINISHED"}
+    print(reports.getvalue(), end="")
+    assert scene.umf.last_collection != before
+    warnings = [line for line in reports.getvalue().splitlines() if line.startswith("Warning:")]
+    assert len(warnings) == 1 and all(word in warnings[0] for word in unknown), reports.getvalue()
+    print("unknown words: a warning naming them")
 
 
 class RecordingLayout:

@@ -7,9 +7,10 @@ Checks: the metarig's rest pose goes to the core as rig JSON; the Retarget
 operator bakes an action onto it spanning the scene's frames; the world
 directions of its limb and spine bones follow the source skeleton's
 (hip->knee, knee->ankle, shoulder->elbow, elbow->wrist, pelvis->spine) within
-25 degrees at every frame; a target rig chosen in the panel is retargeted on
-Generate too; an armature that cannot be retargeted (one bone) and no target
-at all are reports.
+25 degrees at every frame; baking removes the previous bake's action, never
+the user's own; a target rig chosen in the panel is retargeted on Generate
+too; an armature that cannot be retargeted (one bone) and no target at all
+are reports.
 """
 import math
 import os
@@ -68,7 +69,10 @@ def main():
 
     scene.umf.target_rig = metarig
     scene.umf.retarget_agent = 2
+    metarig.animation_data_create()
+    metarig.animation_data.action = bpy.data.actions.new("user_action")
     assert bpy.ops.umf.retarget() == {"FINISHED"}
+    assert "user_action" in bpy.data.actions, "the user's own action was removed"
     action = metarig.animation_data.action
     assert action is not None and "agent_2" in action.name, action
     core_scene = umf.Scene.from_json(bpy.data.collections[scene.umf.last_collection]["umf_scene_json"])
@@ -99,6 +103,12 @@ def main():
     swing = max(math.degrees(math.acos(min(1.0, float(np.dot(thigh[0], d))))) for d in thigh)
     print(f"thigh.L swings up to {swing:.1f} deg over the clip")
     assert swing > 5.0
+
+    # Again: the first bake's action goes (nothing else uses it), the new one is on the rig.
+    first = action.name
+    assert bpy.ops.umf.retarget() == {"FINISHED"}
+    assert first not in bpy.data.actions, f"the first bake's action {first} was left with 0 users"
+    assert "agent_2" in metarig.animation_data.action.name
 
     # The panel's target rig is retargeted on Generate as well.
     metarig.animation_data.action = None

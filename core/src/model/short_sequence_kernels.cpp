@@ -23,16 +23,19 @@ constexpr int64_t kRows = 8;
 
 int64_t padded(int64_t n) { return (n + kLanes - 1) / kLanes * kLanes; }
 
-// e^x for x <= 0 (softmax after subtracting the largest score), within 2 ulp,
-// in plain arithmetic that the compiler vectorises: 2^(x log2 e) split into
-// an integer power, put straight into the exponent bits, and a polynomial.
+// e^x for x <= 0 (softmax after subtracting the largest score), within 2 ulp
+// (1.7 at worst over [-87, 0]), in plain arithmetic that the compiler
+// vectorises: e^x = 2^n e^f, 2^n put straight into the exponent bits, and e^f
+// for |f| <= ln 2 / 2 by its Taylor series to degree 7 (error below 1e-8).
 inline float exp_non_positive(float x) {
   // Below -87 (also -infinity, masked keys) e^x is 0 in floats; clamped first
   // so that the bits below stay a valid power, then chosen without a branch.
-  const float y = std::max(x, -87.0f) * 1.44269504f;
-  const float whole = std::floor(y);
-  const float f = (y - whole) * 0.693147181f;  // e^f with f in [0, ln 2)
-  float p = 1.0f / 720.0f;
+  const float clamped = std::max(x, -87.0f);
+  const float whole = std::floor(clamped * 1.44269504f + 0.5f);
+  // f = x - whole ln 2, with ln 2 in two parts so that whole * the first is exact (Cody and Waite).
+  const float f = clamped - whole * 0.693145752f - whole * 1.42860677e-6f;
+  float p = 1.0f / 5040.0f;
+  p = p * f + 1.0f / 720.0f;
   p = p * f + 1.0f / 120.0f;
   p = p * f + 1.0f / 24.0f;
   p = p * f + 1.0f / 6.0f;

@@ -42,8 +42,9 @@ inline ExportOptions checked_export_flags(const std::string& out, const ExportOp
   if (!idle.empty()) {
     std::string names;
     for (const auto& flag : idle) names += (names.empty() ? "" : ", ") + flag;
-    throw InvalidArgument(names + (idle.size() == 1 ? " does" : " do") + " nothing for '" + out +
-                          "' (a .json scene keeps the joints; --bvh-cm is for .bvh)");
+    const std::string why = format == ExportFormat::kJson ? "a .json scene keeps the generated joints, unexported"
+                                                          : "it is for .bvh";
+    throw InvalidArgument(names + (idle.size() == 1 ? " does" : " do") + " nothing for '" + out + "': " + why);
   }
   return checked_export_options(out, o);
 }

@@ -124,8 +124,9 @@ ExportOptions checked_export_options(const std::string& path, ExportOptions o) {
   return o;
 }
 
-std::vector<std::string> export_scene(const Scene& scene, const std::string& path, const ExportOptions& o) {
+std::vector<std::string> export_scene(const Scene& scene, const std::string& path, const ExportOptions& options) {
   const ExportFormat format = export_format_for(path);
+  const ExportOptions o = checked_export_options(path, options);
   const fs::path target(path);
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   if (!fs::is_directory(dir)) throw DataError(path, "output folder does not exist");
@@ -141,7 +142,6 @@ std::vector<std::string> export_scene(const Scene& scene, const std::string& pat
     return {path};
   }
   if (format == ExportFormat::kGltf) {
-    if (o.z_up) throw InvalidArgument("glTF is Y-up by definition: drop the Z-up option for " + path);
     write_gltf(path, agents);
     return {path};
   }

@@ -181,8 +181,7 @@ Scene scene_from_json(const std::string& text, const std::string& where) {
             for (int c = 0; c < 6; ++c) six[c] = f[k][c].get<float>();
             // The two columns must span a plane: zeros (or parallel columns) give no rotation.
             const glm::vec3 first(six[0], six[1], six[2]), second(six[3], six[4], six[5]);
-            if (!(glm::length(glm::cross(first, second)) > 1e-6f * glm::length(first) * glm::length(second)) ||
-                !(glm::length(first) > 0.0f))
+            if (!(glm::length(glm::cross(first, second)) > 1e-6f * glm::length(first) * glm::length(second)))
               throw DataError(where, who + " frame " + std::to_string(agent.rotations.size()) + " joint " +
                                          smpl_joint_names()[k] + ": degenerate 6D rotation");
             r[k] = rotation_from_6d(six);

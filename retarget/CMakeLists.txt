@@ -19,3 +19,6 @@ add_library(umf_retarget
 target_include_directories(umf_retarget PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(umf_retarget PUBLIC glm::glm nlohmann_json::nlohmann_json PRIVATE assimp::assimp)
 target_compile_definitions(umf_retarget PUBLIC GLM_ENABLE_EXPERIMENTAL)
+# Square roots of whole vectors: sqrt never sets errno there (its arguments
+# are sums of squares), and the errno check would keep it one lane at a time.
+set_source_files_properties(src/agent_separation.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)

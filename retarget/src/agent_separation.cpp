@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <functional>
 #include <limits>
 #include <thread>
@@ -31,21 +33,139 @@ constexpr std::array<int, 16> kTrunkBones = {kPelvis,      kLeftHip,      kRight
 
 glm::vec3 bone_start(const JointPositions& p, int joint) { return joint == 0 ? p[0] : p[smpl_parents()[joint]]; }
 
-// The trunk bones of one pose as segments, with a bounding sphere each.
+constexpr size_t kBones = kTrunkBones.size();
+
+// The trunk bones of one pose as segments: as points, for the push
+// direction, and by coordinate, for the all-pairs kernel below. bound: half
+// the length plus the capsule radius, the radius of a sphere around the
+// bone's centre that holds its capsule.
 struct TrunkSegments {
-  std::array<glm::vec3, kTrunkBones.size()> start, end, centre;
-  std::array<float, kTrunkBones.size()> bound;  // half length + capsule radius
+  std::array<glm::vec3, kBones> start, end;
+  std::array<float, kBones> start_x, start_y, start_z, along_x, along_y, along_z;  // start, end - start
+  std::array<float, kBones> centre_x, centre_y, centre_z, length2, radius, bound;
 };
 
 TrunkSegments trunk_segments(const JointPositions& p) {
   TrunkSegments s;
-  for (size_t i = 0; i < kTrunkBones.size(); ++i) {
+  for (size_t i = 0; i < kBones; ++i) {
     s.start[i] = bone_start(p, kTrunkBones[i]);
     s.end[i] = p[kTrunkBones[i]];
-    s.centre[i] = 0.5f * (s.start[i] + s.end[i]);
-    s.bound[i] = 0.5f * glm::length(s.end[i] - s.start[i]) + bone_radius(kTrunkBones[i]);
+    const glm::vec3 along = s.end[i] - s.start[i], centre = 0.5f * (s.start[i] + s.end[i]);
+    s.start_x[i] = s.start[i].x, s.start_y[i] = s.start[i].y, s.start_z[i] = s.start[i].z;
+    s.along_x[i] = along.x, s.along_y[i] = along.y, s.along_z[i] = along.z;
+    s.centre_x[i] = centre.x, s.centre_y[i] = centre.y, s.centre_z[i] = centre.z;
+    s.length2[i] = glm::dot(along, along);
+    s.radius[i] = bone_radius(kTrunkBones[i]);
+    s.bound[i] = 0.5f * glm::length(along) + s.radius[i];
   }
   return s;
+}
+
+// One float per trunk bone of the other pose: 16 lanes (one AVX-512
+// register, two AVX2 ones, four SSE ones).
+typedef float BoneLanes __attribute__((vector_size(kBones * sizeof(float))));
+typedef int32_t BoneIndexLanes __attribute__((vector_size(kBones * sizeof(int32_t))));
+
+// x clamped to [0, 1], in place (by reference: see deepest_pair).
+inline void clamp_to_unit(BoneLanes& x) {
+  const BoneLanes zero{}, one = zero + 1.0f;
+  x = x < zero ? zero : x;
+  x = x > one ? one : x;
+}
+
+// Square roots of the 16 lanes, in place.
+inline void square_root(BoneLanes& x) {
+  for (size_t j = 0; j < kBones; ++j) x[j] = std::sqrt(x[j]);
+}
+
+struct DeepestPair {
+  float depth = -std::numeric_limits<float>::infinity();  // radii + clearance - distance
+  int pair = -1;                                           // i * 16 + j: bone i of a, bone j of b
+  float highest_bound = -std::numeric_limits<float>::infinity();  // of any pair's bounding spheres
+};
+
+// The deepest of all 16 x 16 trunk bone pairs of poses a and b, b moved by
+// `offset`, each pair's closest points found as closest_points does
+// (body_capsules.h), for all bones of b at once. With `bounded_only`, only
+// pairs whose bounding spheres come within the clearance count. Ties go to
+// the lower pair. Vectors stay inside: passed by value, they would change
+// the calling convention between the clones.
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) DeepestPair deepest_pair(
+    const TrunkSegments& a, const TrunkSegments& b, glm::vec3 offset, float clearance, bool bounded_only) {
+  constexpr float kDegenerate = 1e-10f;
+  BoneLanes q_x, q_y, q_z, e_x, e_y, e_z, e, radius_b, centre_x, centre_y, centre_z, bound_b;
+  auto load = [](BoneLanes& v, const std::array<float, kBones>& x) { std::memcpy(&v, x.data(), sizeof v); };
+  load(q_x, b.start_x), load(q_y, b.start_y), load(q_z, b.start_z);
+  load(e_x, b.along_x), load(e_y, b.along_y), load(e_z, b.along_z);
+  load(e, b.length2), load(radius_b, b.radius), load(bound_b, b.bound);
+  load(centre_x, b.centre_x), load(centre_y, b.centre_y), load(centre_z, b.centre_z);
+  q_x += offset.x, q_y += offset.y, q_z += offset.z;
+  centre_x += offset.x, centre_y += offset.y, centre_z += offset.z;
+  const BoneLanes zero{}, one = zero + 1.0f, none = zero - std::numeric_limits<float>::infinity();
+  BoneIndexLanes lane{};
+  for (int j = 0; j < static_cast<int>(kBones); ++j) lane[j] = j;
+  BoneLanes best = none, highest = none;
+  BoneIndexLanes best_pair = lane;
+  for (size_t i = 0; i < kBones; ++i) {
+    const BoneLanes gap_x = centre_x - a.centre_x[i], gap_y = centre_y - a.centre_y[i], gap_z = centre_z - a.centre_z[i];
+    BoneLanes gap = gap_x * gap_x + gap_y * gap_y + gap_z * gap_z;
+    square_root(gap);
+    const BoneLanes bound = a.bound[i] + bound_b + clearance - gap;
+    highest = bound > highest ? bound : highest;
+    if (bounded_only) {
+      // No bone of b near enough to bone i to count: its row is skipped.
+      const BoneIndexLanes near = bound >= zero;
+      int32_t any = 0;
+      for (size_t j = 0; j < kBones; ++j) any |= near[j];
+      if (!any) continue;
+    }
+    // Bone i from p0 along d1, the bones of b from q0 along d2; r = p0 - q0.
+    const BoneLanes r_x = a.start_x[i] - q_x, r_y = a.start_y[i] - q_y, r_z = a.start_z[i] - q_z;
+    const float A = a.length2[i];
+    const BoneLanes f = e_x * r_x + e_y * r_y + e_z * r_z;
+    // The parameters along each bone of its closest points, s on bone i and
+    // t on the bones of b; a bone shorter than 1e-5 m is a point.
+    BoneLanes s = zero, t = f / e;
+    clamp_to_unit(t);
+    t = e >= kDegenerate ? t : zero;
+    if (A >= kDegenerate) {
+      const float d_x = a.along_x[i], d_y = a.along_y[i], d_z = a.along_z[i];
+      const BoneLanes c = d_x * r_x + d_y * r_y + d_z * r_z, b_dot = d_x * e_x + d_y * e_y + d_z * e_z;
+      const BoneLanes denom = A * e - b_dot * b_dot;
+      BoneLanes s0 = (b_dot * f - c * e) / denom;
+      clamp_to_unit(s0);
+      s0 = denom > kDegenerate ? s0 : zero;
+      const BoneLanes t0 = (b_dot * s0 + f) / e;
+      BoneLanes t_clamped = t0;
+      clamp_to_unit(t_clamped);
+      // t left [0, 1]: s for the nearer end of the bones of b.
+      BoneLanes s1 = (b_dot * t_clamped - c) / A, s_point = -c / A;
+      clamp_to_unit(s1);
+      clamp_to_unit(s_point);
+      s1 = t0 < zero || t0 > one ? s1 : s0;
+      s = e < kDegenerate ? s_point : s1;
+      t = e < kDegenerate ? zero : t_clamped;
+    }
+    const BoneLanes w_x = r_x + s * a.along_x[i] - t * e_x, w_y = r_y + s * a.along_y[i] - t * e_y,
+                    w_z = r_z + s * a.along_z[i] - t * e_z;
+    BoneLanes distance = w_x * w_x + w_y * w_y + w_z * w_z;
+    square_root(distance);
+    BoneLanes depth = a.radius[i] + radius_b + clearance - distance;
+    if (bounded_only) depth = bound >= zero ? depth : none;
+    const BoneIndexLanes pair = lane + static_cast<int32_t>(i * kBones);
+    const auto deeper = depth > best;
+    best = deeper ? depth : best;
+    best_pair = deeper ? pair : best_pair;
+  }
+  DeepestPair out;
+  for (size_t j = 0; j < kBones; ++j) {
+    out.highest_bound = std::max(out.highest_bound, highest[j]);
+    if (best[j] > out.depth || (best[j] == out.depth && best_pair[j] < out.pair)) {
+      out.depth = best[j];
+      out.pair = best_pair[j];
+    }
+  }
+  return out;
 }
 
 struct Contact {
@@ -53,47 +173,23 @@ struct Contact {
   glm::vec2 push{0.0f};  // horizontal unit direction from a to b, zero when undetermined
 };
 
-// The deepest trunk contact between poses a and b, each shifted horizontally.
-// A bone pair's bounding spheres bound its depth from above (reach - |gap|):
-// pairs that cannot beat the deepest so far are skipped, and the pair with
-// the highest bound, usually the deepest, is measured first.
+// The deepest trunk contact between poses a and b, each shifted
+// horizontally, among the bone pairs whose bounding spheres come within the
+// clearance; -1e9 when none do.
 Contact deepest_contact(const TrunkSegments& a, glm::vec2 shift_a, const TrunkSegments& b, glm::vec2 shift_b,
                         float clearance) {
-  constexpr size_t n = kTrunkBones.size();
   const glm::vec3 offset(shift_b.x - shift_a.x, 0.0f, shift_b.y - shift_a.y);  // b relative to a
-  std::array<float, n * n> bound;
-  size_t first = n * n;
-  float highest = -std::numeric_limits<float>::infinity();
-  for (size_t i = 0; i < n; ++i)
-    for (size_t j = 0; j < n; ++j) {
-      const glm::vec3 gap = b.centre[j] + offset - a.centre[i];
-      bound[i * n + j] = a.bound[i] + b.bound[j] + clearance - glm::length(gap);
-      if (bound[i * n + j] > highest) {
-        highest = bound[i * n + j];
-        first = i * n + j;
-      }
-    }
+  const DeepestPair deepest = deepest_pair(a, b, offset, clearance, true);
   Contact best;
   best.depth = -1e9f;
   // Bone pairs whose bounding spheres are apart by more than the clearance
   // cannot be the deepest contact of two touching bodies.
-  if (highest < 0.0f) return best;
-  glm::vec3 from{0.0f}, to{0.0f};
-  auto measure = [&](size_t pair) {
-    const size_t i = pair / n, j = pair % n;
-    auto c = closest_points(a.start[i], a.end[i], b.start[j] + offset, b.end[j] + offset);
-    const float depth = bone_radius(kTrunkBones[i]) + bone_radius(kTrunkBones[j]) + clearance - c.distance;
-    if (depth > best.depth) {
-      best.depth = depth;
-      from = c.on_p;
-      to = c.on_q;
-    }
-  };
-  measure(first);
-  for (size_t pair = 0; pair < n * n; ++pair)
-    if (pair != first && bound[pair] >= 0.0f && bound[pair] > best.depth) measure(pair);
-  glm::vec2 d(to.x - from.x, to.z - from.z);
+  if (deepest.highest_bound < 0.0f) return best;
+  best.depth = deepest.depth;
   if (best.depth <= 0.0f) return best;
+  const size_t i = static_cast<size_t>(deepest.pair) / kBones, j = static_cast<size_t>(deepest.pair) % kBones;
+  const auto c = closest_points(a.start[i], a.end[i], b.start[j] + offset, b.end[j] + offset);
+  glm::vec2 d(c.on_q.x - c.on_p.x, c.on_q.z - c.on_p.z);
   if (glm::length(d) < 1e-3f) {
     // Centred on each other: fall back to the pelvises.
     const glm::vec3 pelvis_gap = b.start[0] + offset - a.start[0];
@@ -220,16 +316,7 @@ double trunk_overlap(const JointPositions& a, const JointPositions& b) {
 }
 
 double trunk_gap(const JointPositions& a, const JointPositions& b) {
-  const TrunkSegments sa = trunk_segments(a), sb = trunk_segments(b);
-  float gap = std::numeric_limits<float>::infinity();
-  for (size_t i = 0; i < kTrunkBones.size(); ++i)
-    for (size_t j = 0; j < kTrunkBones.size(); ++j) {
-      // The bounding spheres bound the gap from below: skip pairs that cannot be closer.
-      if (glm::length(sb.centre[j] - sa.centre[i]) - sa.bound[i] - sb.bound[j] >= gap) continue;
-      gap = std::min(gap, closest_points(sa.start[i], sa.end[i], sb.start[j], sb.end[j]).distance -
-                              bone_radius(kTrunkBones[i]) - bone_radius(kTrunkBones[j]));
-    }
-  return gap;
+  return -deepest_pair(trunk_segments(a), trunk_segments(b), glm::vec3(0.0f), 0.0f, false).depth;
 }
 
 SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {

@@ -1,5 +1,7 @@
 #include "umf/model/motion_vae.h"
 
+#include "umf/model/packed_linear.h"
+
 #include "umf/core/error.h"
 #include "umf/retarget/skeleton.h"
 
@@ -63,12 +65,12 @@ VaeEncoding MotionVaeImpl::encode(const torch::Tensor& x, const torch::Tensor& v
     grouped.slice(1, 0, T).copy_(valid.defined() ? x * valid.to(x.dtype()).view({B, T, 1}) : x);
     grouped = grouped.view({B, n, patch * D});
   }
-  auto seq = torch::cat({dist_tokens.unsqueeze(0).expand({B, -1, -1}), skel_embed->forward(grouped)}, 1);
+  auto seq = torch::cat({dist_tokens.unsqueeze(0).expand({B, -1, -1}), linear(*skel_embed, grouped)}, 1);
   seq = seq + enc_pos.slice(0, 0, 2 * tokens + n).unsqueeze(0);
   seq = encoder->forward(seq, with_prefix(patch_valid(valid, B, T, patch), B, 2 * tokens, n));
   // dist: [B, 2p, h] -> [B, 2p, r]
   // fp32 even under bf16 autocast: the KL term and the latents need the precision.
-  auto dist = adapter_in->forward(seq.slice(1, 0, 2 * tokens)).to(torch::kFloat);
+  auto dist = linear(*adapter_in, seq.slice(1, 0, 2 * tokens)).to(torch::kFloat);
   // The log-variance starts far below 0: with unit posterior noise at
   // initialisation the decoder learns to ignore z before the encoder can shrink
   // it (posterior collapse); a small initial noise keeps z informative.
@@ -87,9 +89,9 @@ torch::Tensor MotionVaeImpl::decode(const torch::Tensor& z, int64_t frames, cons
   check_frames(frames, max_frames);
   TORCH_CHECK(z.dim() == 3 && z.size(1) == tokens, "VAE decode: z must be [B, p, r]");
   auto queries = torch::zeros({B, n, h}, z.options());
-  auto seq = torch::cat({adapter_out->forward(z), queries}, 1) + dec_pos.slice(0, 0, tokens + n).unsqueeze(0);
+  auto seq = torch::cat({linear(*adapter_out, z), queries}, 1) + dec_pos.slice(0, 0, tokens + n).unsqueeze(0);
   seq = decoder->forward(seq, with_prefix(patch_valid(valid, B, frames, patch), B, tokens, n));
-  auto out = final->forward(seq.slice(1, tokens, tokens + n)).to(torch::kFloat);  // fp32 under bf16 autocast too
+  auto out = linear(*final, seq.slice(1, tokens, tokens + n)).to(torch::kFloat);  // fp32 under bf16 autocast too
   if (patch == 1) return out;
   return out.reshape({B, n * patch, out.size(2) / patch}).slice(1, 0, frames);
 }

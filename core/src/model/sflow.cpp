@@ -1,6 +1,7 @@
 #include "umf/model/sflow.h"
 
 #include "umf/core/error.h"
+#include "umf/model/packed_linear.h"
 
 namespace umf {
 
@@ -25,9 +26,9 @@ torch::Tensor ContextAdapterImpl::forward(const torch::Tensor& prev) {
     throw InvalidArgument("context adapter: " + std::to_string(A) + " previous agents, the model holds 1.." +
                           std::to_string(max_agents));
   auto agents = agent_embed->forward(torch::arange(A, torch::kLong)).view({1, A, 1, -1});
-  auto h = in->forward(prev) + token_pos.view({1, 1, p, -1}) + agents;
+  auto h = linear(*in, prev) + token_pos.view({1, 1, p, -1}) + agents;
   h = stack->forward(h.reshape({B, A * p, -1}), {});
-  auto refined = prev + out->forward(h).view({B, A, p, r});
+  auto refined = prev + linear(*out, h).view({B, A, p, r});
   return refined.mean(1);  // agent-wise mean pooling: [B, p, r]
 }
 

@@ -23,18 +23,28 @@ constexpr int64_t kRows = 8;
 
 int64_t padded(int64_t n) { return (n + kLanes - 1) / kLanes * kLanes; }
 
-// e^x for x <= 0 (softmax after subtracting the largest score), within 2 ulp
-// (1.7 at worst over [-87, 0]), in plain arithmetic that the compiler
-// vectorises: e^x = 2^n e^f, 2^n put straight into the exponent bits, and e^f
-// for |f| <= ln 2 / 2 by its Taylor series to degree 7 (error below 1e-8).
-inline float exp_non_positive(float x) {
+// Eight floats in one register (AVX2; two SSE registers on older CPUs), and eight ints.
+typedef float Lanes __attribute__((vector_size(kLanes * sizeof(float))));
+typedef int32_t IntLanes __attribute__((vector_size(kLanes * sizeof(int32_t))));
+
+// x[0..8) = e^x for x <= 0 (softmax after subtracting the largest score),
+// within 2 ulp (1.7 at worst over [-87, 0]): e^x = 2^n e^f, n the nearest
+// whole number to x / ln 2 (adding and taking away 1.5 2^23 leaves no
+// fraction), 2^n put straight into the exponent bits, and e^f for
+// |f| <= ln 2 / 2 by its Taylor series to degree 7 (error below 1e-8).
+// In place, as vectors passed by value would change the calling convention
+// between the clones below.
+inline void exp_non_positive(float* x) {
+  Lanes v;
+  std::memcpy(&v, x, sizeof v);
   // Below -87 (also -infinity, masked keys) e^x is 0 in floats; clamped first
   // so that the bits below stay a valid power, then chosen without a branch.
-  const float clamped = std::max(x, -87.0f);
-  const float whole = std::floor(clamped * 1.44269504f + 0.5f);
+  const Lanes lowest = Lanes{} - 87.0f;
+  const Lanes clamped = v > lowest ? v : lowest;
+  const Lanes whole = (clamped * 1.44269504f + 12582912.0f) - 12582912.0f;
   // f = x - whole ln 2, with ln 2 in two parts so that whole * the first is exact (Cody and Waite).
-  const float f = clamped - whole * 0.693145752f - whole * 1.42860677e-6f;
-  float p = 1.0f / 5040.0f;
+  const Lanes f = clamped - whole * 0.693145752f - whole * 1.42860677e-6f;
+  Lanes p = Lanes{} + 1.0f / 5040.0f;
   p = p * f + 1.0f / 720.0f;
   p = p * f + 1.0f / 120.0f;
   p = p * f + 1.0f / 24.0f;
@@ -42,26 +52,25 @@ inline float exp_non_positive(float x) {
   p = p * f + 0.5f;
   p = p * f + 1.0f;
   p = p * f + 1.0f;
-  const int32_t bits = (static_cast<int32_t>(whole) + 127) << 23;
-  float scale;
-  std::memcpy(&scale, &bits, sizeof scale);
-  return x > -87.0f ? p * scale : 0.0f;
+  const Lanes scale = reinterpret_cast<Lanes>((__builtin_convertvector(whole, IntLanes) + 127) << 23);
+  const Lanes e = v > lowest ? p * scale : Lanes{};
+  std::memcpy(x, &e, sizeof e);
 }
-
-// Eight floats in one register (AVX2; two SSE registers on older CPUs).
-typedef float Lanes __attribute__((vector_size(kLanes * sizeof(float))));
 
 // One head of one sequence, as two small matrix products around a softmax:
 // scores = Q K^T, then y = W V. Each product keeps kRows x 8 sums in
 // registers, one per output element (no sum is reordered), and streams the
 // head's channels, or keys, through them. queries [Lq, dh] and keys_t
-// [dh, Lp] are the head's q and k copied out, zero past L; scores: [Lq, Lp].
-__attribute__((target_clones("avx2", "default"))) void attend_one_head(const float* __restrict qkv,
+// [dh, Lp] are the head's q and k copied out, zero past L; scores: [Lq, Lp];
+// key_bias: [Lp], 0 for a key attended to. Built for x86-64-v3 (AVX2 with
+// fused multiply-add) and for baseline x86-64.
+__attribute__((target_clones("arch=x86-64-v3", "default"))) void attend_one_head(const float* __restrict qkv,
                                                                         const bool* __restrict key_valid, int64_t L,
                                                                         int64_t d, int64_t dh, float scale,
                                                                         float* __restrict queries,
                                                                         float* __restrict keys_t,
-                                                                        float* __restrict scores, float* __restrict y) {
+                                                                        float* __restrict scores,
+                                                                        float* __restrict key_bias, float* __restrict y) {
   const int64_t row = 3 * d, Lp = padded(L), Lq = (L + kRows - 1) / kRows * kRows;
   std::fill(queries, queries + Lq * dh, 0.0f);
   std::fill(keys_t, keys_t + dh * Lp, 0.0f);
@@ -70,6 +79,8 @@ __attribute__((target_clones("avx2", "default"))) void attend_one_head(const flo
     const float* k = qkv + j * row + d;
     for (int64_t c = 0; c < dh; ++c) keys_t[c * Lp + j] = k[c];
   }
+  for (int64_t j = 0; j < Lp; ++j)
+    key_bias[j] = j < L && (!key_valid || key_valid[j]) ? 0.0f : -std::numeric_limits<float>::infinity();
   for (int64_t i0 = 0; i0 < Lq; i0 += kRows)
     for (int64_t j0 = 0; j0 < Lp; j0 += kLanes) {
       Lanes sums[kRows] = {};
@@ -78,23 +89,35 @@ __attribute__((target_clones("avx2", "default"))) void attend_one_head(const flo
         std::memcpy(&k, keys_t + c * Lp + j0, sizeof k);
         for (int64_t r = 0; r < kRows; ++r) sums[r] += queries[(i0 + r) * dh + c] * k;
       }
+      // Masked keys, and the padding past L, get -infinity: a weight of 0.
+      Lanes mask;
+      std::memcpy(&mask, key_bias + j0, sizeof mask);
       for (int64_t r = 0; r < kRows; ++r) {
-        const Lanes scaled = sums[r] * scale;
+        const Lanes scaled = sums[r] * scale + mask;
         std::memcpy(scores + (i0 + r) * Lp + j0, &scaled, sizeof scaled);
       }
     }
   for (int64_t i = 0; i < L; ++i) {
     float* s = scores + i * Lp;
-    if (key_valid)
-      for (int64_t j = 0; j < L; ++j)
-        if (!key_valid[j]) s[j] = -std::numeric_limits<float>::infinity();
-    float highest = -std::numeric_limits<float>::infinity();
-    for (int64_t j = 0; j < L; ++j) highest = std::max(highest, s[j]);
-    for (int64_t j = 0; j < L; ++j) s[j] = exp_non_positive(s[j] - highest);
-    float total = 0.0f;
-    for (int64_t j = 0; j < L; ++j) total += s[j];
-    const float inv = 1.0f / total;
-    for (int64_t j = 0; j < L; ++j) s[j] *= inv;
+    Lanes v, highest = Lanes{} - std::numeric_limits<float>::infinity(), total{};
+    for (int64_t j0 = 0; j0 < Lp; j0 += kLanes) {
+      std::memcpy(&v, s + j0, sizeof v);
+      highest = v > highest ? v : highest;
+    }
+    float top = highest[0];
+    for (int64_t k = 1; k < kLanes; ++k) top = std::max(top, highest[k]);
+    for (int64_t j0 = 0; j0 < Lp; j0 += kLanes) {
+      std::memcpy(&v, s + j0, sizeof v);
+      v -= top;
+      std::memcpy(s + j0, &v, sizeof v);
+      exp_non_positive(s + j0);
+      std::memcpy(&v, s + j0, sizeof v);
+      total += v;
+    }
+    float sum = 0.0f;
+    for (int64_t k = 0; k < kLanes; ++k) sum += total[k];
+    const float inv = 1.0f / sum;
+    for (int64_t j = 0; j < Lp; ++j) s[j] *= inv;
   }
   for (int64_t i0 = 0; i0 < L; i0 += kRows) {
     const int64_t rows = std::min(kRows, L - i0);
@@ -143,19 +166,19 @@ void attend_short_sequences(const float* qkv, const bool* key_valid, int64_t B, 
   auto heads = [&](int64_t begin, int64_t end) {
     const int64_t Lq = (L + kRows - 1) / kRows * kRows;
     std::vector<float> queries(static_cast<size_t>(Lq * dh)), keys_t(static_cast<size_t>(dh * padded(L))),
-        scores(static_cast<size_t>(Lq * padded(L)));
+        scores(static_cast<size_t>(Lq * padded(L))), key_bias(static_cast<size_t>(padded(L)));
     for (int64_t unit = begin; unit < end; ++unit) {
       const int64_t b = unit / H, h = unit % H;
       // Head h of sequence b: its q, k and v start h * dh into their thirds of each row.
       attend_one_head(qkv + b * L * 3 * d + h * dh, key_valid ? key_valid + b * L : nullptr, L, d, dh, scale,
-                      queries.data(), keys_t.data(), scores.data(), y + b * L * d + h * dh);
+                      queries.data(), keys_t.data(), scores.data(), key_bias.data(), y + b * L * d + h * dh);
     }
   };
   if (B * H * L * L * dh < kSerialMultiplyAdds) heads(0, B * H);
   else at::parallel_for(0, B * H, 1, heads);
 }
 
-__attribute__((target_clones("avx2", "default"))) void layer_norm_rows(const float* x, const float* gamma,
+__attribute__((target_clones("arch=x86-64-v3", "default"))) void layer_norm_rows(const float* x, const float* gamma,
                                                                         const float* beta, int64_t rows,
                                                                         int64_t width, double eps, float* y) {
   for (int64_t r = 0; r < rows; ++r) {

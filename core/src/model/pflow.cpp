@@ -24,11 +24,17 @@ PFlowLoss PFlowImpl::training_loss(TextEncoder& text, const torch::Tensor& ids, 
   return {torch::mse_loss(v, ends.end - ends.start), stage};
 }
 
-torch::Tensor denoiser_velocity(FlowDenoiser& denoiser, const torch::Tensor& z, double t, const torch::Tensor& dataset,
-                                const TextCondition& cond_pair, double guidance, int level) {
+FlowPrefix sampling_prefix(FlowDenoiser& denoiser, const torch::Tensor& dataset, const TextCondition& cond_pair) {
+  if (cond_pair.batch() == dataset.size(0)) return denoiser->prefix(dataset, cond_pair);
+  return denoiser->prefix(torch::cat({dataset, dataset}), cond_pair);
+}
+
+torch::Tensor denoiser_velocity(FlowDenoiser& denoiser, const torch::Tensor& z, double t, const FlowPrefix& prefix,
+                                double guidance, int level) {
   auto tb = torch::full({z.size(0)}, t, z.options());
-  if (guidance == 1.0 && cond_pair.batch() == z.size(0)) return denoiser->forward(z, tb, dataset, cond_pair, level);
-  return denoiser->guided(z, tb, dataset, cond_pair, guidance, level);
+  if (prefix.batch() != z.size(0)) return denoiser->guided(z, tb, prefix, guidance, level);
+  TORCH_CHECK(guidance == 1.0, "guidance needs the conditional and unconditional text stacked");
+  return denoiser->forward(z, tb, prefix, level);
 }
 
 torch::Tensor PFlowImpl::sample(const TextCondition& cond_pair, const torch::Tensor& dataset,
@@ -39,6 +45,7 @@ torch::Tensor PFlowImpl::sample(const TextCondition& cond_pair, const torch::Ten
     throw InvalidArgument("P-Flow: " + std::to_string(o.steps.size()) + " step budgets for " + std::to_string(K) +
                           " pyramid stages");
   const int64_t B = dataset.size(0), r = config.latent_dim;
+  const FlowPrefix prefix = sampling_prefix(denoiser, dataset, cond_pair);
   bool full_resolution_only = K > 1;
   for (int k = 0; k + 1 < K; ++k) full_resolution_only = full_resolution_only && o.steps[k] == 0;
   if (full_resolution_only) {
@@ -49,7 +56,7 @@ torch::Tensor PFlowImpl::sample(const TextCondition& cond_pair, const torch::Ten
     VelocityField field = [&](const torch::Tensor& x, double t) {
       if (o.after_evaluation) o.after_evaluation();
       // The stage was trained on d z / d t' over its window; rescale to absolute time.
-      return denoiser_velocity(denoiser, x, t, dataset, cond_pair, o.guidance, k) /
+      return denoiser_velocity(denoiser, x, t, prefix, o.guidance, k) /
              (schedule.end(k) - schedule.start(k));
     };
     return integrate(o.method, field, z, 0.0, 1.0, o.steps[k]);
@@ -63,7 +70,7 @@ torch::Tensor PFlowImpl::sample(const TextCondition& cond_pair, const torch::Ten
     // The network predicts d z / d t' (t' rescaled to [0, 1] in the stage); it sees absolute t.
     VelocityField field = [&](const torch::Tensor& x, double tr) {
       if (o.after_evaluation) o.after_evaluation();
-      return denoiser_velocity(denoiser, x, s + tr * (e - s), dataset, cond_pair, o.guidance, k);
+      return denoiser_velocity(denoiser, x, s + tr * (e - s), prefix, o.guidance, k);
     };
     z = integrate(o.method, field, z, 0.0, 1.0, o.steps[k]);
   }

@@ -98,10 +98,10 @@ torch::Tensor SFlowImpl::sample(const torch::Tensor& prev, const TextCondition& 
   // prev: [B, A, p, r] -> W: [B, p, r]
   if (o.steps.size() != 1) throw InvalidArgument("S-Flow: one step budget (T_S) expected");
   auto C = context(prev);
-  const auto tokens = context_tokens(dataset, prev.size(1), group_scene);
+  const FlowPrefix prefix = sampling_prefix(denoiser, context_tokens(dataset, prev.size(1), group_scene), cond_pair);
   VelocityField field = [&](const torch::Tensor& x, double t) {
     if (o.after_evaluation) o.after_evaluation();
-    return denoiser_velocity(denoiser, x, t, tokens, cond_pair, o.guidance, level);
+    return denoiser_velocity(denoiser, x, t, prefix, o.guidance, level);
   };
   return integrate(o.method, field, reaction_start(C, prev.size(1), o.generator), 0.0, 1.0, o.steps[0]);
 }

@@ -36,19 +36,36 @@ struct FlowDenoiserOptions {
 // Sinusoidal features of t in [0, 1] (scaled by 1000, as diffusion models do): [B] -> [B, dim].
 torch::Tensor timestep_features(const torch::Tensor& t, int dim);
 
+// The tokens after the time embedding, with their positions: the data-set
+// token, the pooled text token and (with text tokens) the text, for a batch
+// of samples. They stay the same over a sampling pass, so a sampler makes
+// them once instead of at every step.
+struct FlowPrefix {
+  torch::Tensor tokens;  // [B, 2 + L, w]
+  torch::Tensor valid;   // [B, 2 + L + n] bool with text tokens (n latent tokens follow), else undefined
+  int64_t batch() const { return tokens.size(0); }
+};
+
 struct FlowDenoiserImpl : torch::nn::Module {
   explicit FlowDenoiserImpl(const FlowDenoiserOptions& options);
+
+  // dataset: [B] int64; cond: text of B samples.
+  FlowPrefix prefix(const torch::Tensor& dataset, const TextCondition& cond);
 
   // z: [B, n, r] at resolution `level` (n = side^2); t: [B] absolute time;
   // dataset: [B] int64; cond: text of B samples -> velocity [B, n, r].
   torch::Tensor forward(const torch::Tensor& z, const torch::Tensor& t, const torch::Tensor& dataset,
                         const TextCondition& cond, int level);
+  torch::Tensor forward(const torch::Tensor& z, const torch::Tensor& t, const FlowPrefix& prefix, int level);
 
   // Classifier-free guidance in one batched forward: the conditional and the
   // unconditional branch stacked along the batch, u + scale (c - u).
-  // cond_pair: cat_conditions(cond, uncond) of 2B samples.
+  // cond_pair: cat_conditions(cond, uncond) of 2B samples; prefix_pair:
+  // prefix(cat(dataset, dataset), cond_pair).
   torch::Tensor guided(const torch::Tensor& z, const torch::Tensor& t, const torch::Tensor& dataset,
                        const TextCondition& cond_pair, double scale, int level);
+  torch::Tensor guided(const torch::Tensor& z, const torch::Tensor& t, const FlowPrefix& prefix_pair, double scale,
+                       int level);
 
   FlowDenoiserOptions options;
   torch::nn::Sequential time_mlp{nullptr};
@@ -57,6 +74,9 @@ struct FlowDenoiserImpl : torch::nn::Module {
   torch::Tensor prefix_pos;
   std::vector<torch::Tensor> latent_pos;
   TransformerStack stack{nullptr};
+
+ private:
+  torch::Tensor time_frequencies_;  // of timestep_features, made once (not a weight)
 };
 TORCH_MODULE(FlowDenoiser);
 

@@ -53,8 +53,14 @@ struct PFlowImpl : torch::nn::Module {
 };
 TORCH_MODULE(PFlow);
 
-// Velocity of a denoiser with or without guidance (shared by P-Flow and S-Flow).
-torch::Tensor denoiser_velocity(FlowDenoiser& denoiser, const torch::Tensor& z, double t, const torch::Tensor& dataset,
-                                const TextCondition& cond_pair, double guidance, int level);
+// What a sampling pass gives the denoiser at every step (shared by P-Flow and
+// S-Flow): the prefix of the B samples of `dataset`, or of 2B, conditional
+// then unconditional, when cond_pair holds both.
+FlowPrefix sampling_prefix(FlowDenoiser& denoiser, const torch::Tensor& dataset, const TextCondition& cond_pair);
+
+// Velocity of a denoiser with or without guidance: guided when the prefix
+// holds both branches (2B samples for the B of z).
+torch::Tensor denoiser_velocity(FlowDenoiser& denoiser, const torch::Tensor& z, double t, const FlowPrefix& prefix,
+                                double guidance, int level);
 
 }  // namespace umf

@@ -68,7 +68,8 @@ void run_generate(GenerateOptions& o) {
   }
   if (!o.quiet)
     for (const auto& f : written)
-      std::cerr << "wrote " << f << ": " << scene.agents.size() << " agents, " << scene.num_frames() << " frames at "
+      std::cerr << "wrote " << f << ": " << scene.agents.size() << (scene.agents.size() == 1 ? " agent, " : " agents, ")
+                << scene.num_frames() << " frames at "
                 << scene.fps << " fps\n";
 }
 

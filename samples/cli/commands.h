@@ -10,7 +10,7 @@ namespace umf::cli {
 // Exit codes shared by all commands.
 constexpr int kExitOk = 0;
 constexpr int kExitUsage = 2;       // bad arguments
-constexpr int kExitDataError = 3;   // unreadable or malformed input file
+constexpr int kExitDataError = 3;   // a file that cannot be read or written, or is malformed
 constexpr int kExitFailed = 4;      // the work itself failed (e.g. checks did not pass)
 
 // `umf train ...` (cmd_train.cpp)

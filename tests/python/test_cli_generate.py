@@ -109,6 +109,25 @@ def test_bad_arguments_exit_2_and_write_nothing(run_umf, model, tmp_path, args, 
     assert not list(tmp_path.iterdir())
 
 
+def test_parser_errors_read_like_the_others(run_umf, model, tmp_path):
+    out = tmp_path / "x.json"
+    # A misspelt option is named, not reported as --out missing.
+    result = run_umf("generate", "--prompt", "a person walks", "--agnets", "2")
+    assert result.returncode == 2
+    assert result.stderr.startswith("umf: error: unknown argument '--agnets'"), result.stderr
+    result = run_umf("generate", "--prompt", "a person walks", "--seconds", "two", "--out", out, "--model", model)
+    assert result.returncode == 2
+    assert result.stderr.startswith("umf: error: ") and "--seconds" in result.stderr, result.stderr
+    assert not out.exists()
+
+
+def test_one_agent_is_one_agent(run_umf, model, tmp_path):
+    out = tmp_path / "one.json"
+    result = run_umf("generate", "--prompt", "a person walks", "--seconds", "2", "--out", out, "--model", model)
+    assert result.returncode == 0, result.stderr
+    assert ": 1 agent, " in result.stderr
+
+
 def test_empty_prompt(run_umf, model, tmp_path):
     out = tmp_path / "empty.json"
     result = run_umf("generate", "--prompt", "   ", "--out", out, "--model", model, "--quiet")

@@ -33,32 +33,38 @@ struct BenchOptions {
   std::string prompt = "two people shake hands, then one walks away";
 };
 
-// Wall time of one generation and of its P-Flow part, the only part the
-// pyramid changes. P-Flow ends at its last field evaluation, which the
-// progress callback reports under the stage name "P-Flow".
+// Wall time of one generation and of its parts: P-Flow, the only part the
+// pyramid changes, ends at its last field evaluation, which the progress
+// callback reports under the stage name "P-Flow"; the S-Flow passes end
+// where the decode begins; `after` is the decode, the solve and keeping
+// people apart.
 struct Timing {
-  double total = 0.0, pflow = 0.0;
+  double total = 0.0, pflow = 0.0, sflow = 0.0, after = 0.0;
 };
 
 Timing timed_generation(const std::function<void()>& generate, std::function<void(float, const std::string&)>& progress) {
   const auto start = Clock::now();
-  auto pflow_end = start;
+  auto pflow_end = start, decode_start = start;
   progress = [&](float, const std::string& stage) {
     if (stage == "P-Flow") pflow_end = Clock::now();
+    if (stage == "decode") decode_start = Clock::now();
   };
   generate();
   const auto end = Clock::now();
   progress = nullptr;
-  return {std::chrono::duration<double>(end - start).count(), std::chrono::duration<double>(pflow_end - start).count()};
+  auto seconds = [](Clock::time_point from, Clock::time_point to) { return std::chrono::duration<double>(to - from).count(); };
+  return {seconds(start, end), seconds(start, pflow_end), seconds(pflow_end, decode_start), seconds(decode_start, end)};
 }
 
 Timing median_timing(const std::vector<Timing>& runs) {
-  std::vector<double> total, pflow;
+  std::vector<double> total, pflow, sflow, after;
   for (const auto& r : runs) {
     total.push_back(r.total);
     pflow.push_back(r.pflow);
+    sflow.push_back(r.sflow);
+    after.push_back(r.after);
   }
-  return {median(total), median(pflow)};
+  return {median(total), median(pflow), median(sflow), median(after)};
 }
 
 // FLOPs of a pre-norm transformer stack over n tokens (multiply-adds count 2).
@@ -251,6 +257,16 @@ void run_bench(const BenchOptions& o) {
                 compare_plain ? agent_times[i * per_count + 1].total : 0.0);
     previous = t;
     previous_n = n;
+  }
+  // Where the largest step's further person goes: its S-Flow pass, and its
+  // share of the decode, the solve and keeping people apart.
+  if (agent_counts.size() >= 2) {
+    const size_t last = agent_counts.size() - 1;
+    const Timing &from = agent_times[(last - 1) * per_count], &to = agent_times[last * per_count];
+    const int step = agent_counts[last] - agent_counts[last - 1];
+    std::printf("  each further person from N = %d to %d: S-Flow %.4f s, decode, solve and keeping apart %.4f s\n",
+                agent_counts[last - 1], agent_counts[last], (to.sflow - from.sflow) / step,
+                (to.after - from.after) / step);
   }
   if (t2 > 0.0) std::printf("\nN = 2 takes %.3f s (target 0.6 s)\n", t2);
   // Keeping people apart runs after the networks; its cost grows with the

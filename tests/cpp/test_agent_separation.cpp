@@ -2,6 +2,7 @@
 // smoothly, poses and heights are untouched, people who are already apart or
 // touch only with their hands are left exactly as they were.
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
@@ -241,6 +242,48 @@ TEST(AgentSeparation, TrunkGapIsMinusTheOverlapAndGrowsWithDistance) {
     previous = gap;
   }
   EXPECT_GT(previous, 0.5);
+}
+
+// trunk_gap against every pair of trunk, girdle and leg capsules measured one
+// by one with closest_points: random poses (bones of any direction, some of
+// them points, some pairs parallel), apart, touching and inside each other.
+TEST(AgentSeparation, TrunkGapIsTheClosestOfAllCapsulePairs) {
+  const int trunk[] = {kPelvis,   kLeftHip,    kRightHip,    kSpine1,       kSpine2,        kSpine3,
+                       kNeck,     kHead,       kLeftCollar,  kRightCollar,  kLeftShoulder,  kRightShoulder,
+                       kLeftKnee, kRightKnee,  kLeftAnkle,   kRightAnkle};
+  const auto& parents = smpl_parents();
+  auto brute_force = [&](const JointPositions& a, const JointPositions& b) {
+    double gap = 1e9;
+    for (int i : trunk)
+      for (int j : trunk) {
+        const glm::vec3 a0 = i == 0 ? a[0] : a[parents[i]], b0 = j == 0 ? b[0] : b[parents[j]];
+        gap = std::min(gap, static_cast<double>(closest_points(a0, a[i], b0, b[j]).distance - bone_radius(i) -
+                                                bone_radius(j)));
+      }
+    return gap;
+  };
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
+  const auto rest = smpl_reference_skeleton().rest_positions();
+  int touching = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    JointPositions a = rest, b = rest;
+    for (int j = 0; j < kNumJoints; ++j) {
+      a[j] += 0.15f * glm::vec3(unit(rng), unit(rng), unit(rng));
+      b[j] += 0.15f * glm::vec3(unit(rng), unit(rng), unit(rng));
+    }
+    if (trial % 4 == 0) a[kSpine2] = a[kSpine1];                           // a bone of no length
+    if (trial % 5 == 0) b[kLeftKnee] = b[kLeftHip] + glm::vec3(0, -0.4f, 0);  // parallel shins and thighs
+    if (trial % 5 == 0) b[kLeftAnkle] = b[kLeftKnee] + glm::vec3(0, -0.4f, 0);
+    const glm::vec3 offset(0.8f * unit(rng), 0.1f * unit(rng), 0.8f * unit(rng));
+    for (auto& j : b) j += offset;
+    const double expected = brute_force(a, b);
+    touching += expected < 0.0;
+    EXPECT_NEAR(trunk_gap(a, b), expected, 1e-5) << trial;
+    EXPECT_NEAR(trunk_overlap(a, b), std::max(0.0, -expected), 1e-5) << trial;
+  }
+  EXPECT_GT(touching, 50);
+  EXPECT_LT(touching, 350);
 }
 
 // A runner brushing past someone overlaps for a few frames only. Smoothing

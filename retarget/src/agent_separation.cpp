@@ -175,15 +175,17 @@ struct Contact {
 
 // The deepest trunk contact between poses a and b, each shifted
 // horizontally, among the bone pairs whose bounding spheres come within the
-// clearance; -1e9 when none do.
+// clearance; when none do, the highest bound (below 0), by which b can move
+// before any pair might.
 Contact deepest_contact(const TrunkSegments& a, glm::vec2 shift_a, const TrunkSegments& b, glm::vec2 shift_b,
                         float clearance) {
   const glm::vec3 offset(shift_b.x - shift_a.x, 0.0f, shift_b.y - shift_a.y);  // b relative to a
   const DeepestPair deepest = deepest_pair(a, b, offset, clearance, true);
   Contact best;
-  best.depth = -1e9f;
   // Bone pairs whose bounding spheres are apart by more than the clearance
-  // cannot be the deepest contact of two touching bodies.
+  // cannot be the deepest contact of two touching bodies; the highest bound
+  // is then what clearing_distance needs: no contact before b moves that far.
+  best.depth = deepest.highest_bound;
   if (deepest.highest_bound < 0.0f) return best;
   best.depth = deepest.depth;
   if (best.depth <= 0.0f) return best;

@@ -28,7 +28,8 @@ typedef float Lanes __attribute__((vector_size(kLanes * sizeof(float))));
 typedef int32_t IntLanes __attribute__((vector_size(kLanes * sizeof(int32_t))));
 
 // x[0..8) = e^x for x <= 0 (softmax after subtracting the largest score),
-// within 2 ulp (1.7 at worst over [-87, 0]): e^x = 2^n e^f, n the nearest
+// within 2 ulp (1.2 at worst over (-87, 0], 0.9 with fused multiply-add;
+// 0 from -87 down): e^x = 2^n e^f, n the nearest
 // whole number to x / ln 2 (adding and taking away 1.5 2^23 leaves no
 // fraction), 2^n put straight into the exponent bits, and e^f for
 // |f| <= ln 2 / 2 by its Taylor series to degree 7 (error below 1e-8).

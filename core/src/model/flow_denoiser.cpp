@@ -39,6 +39,7 @@ torch::Tensor frequencies(int dim) {
   return torch::exp(-std::log(10000.0) * torch::arange(half, torch::kFloat) / half);
 }
 
+// Sinusoidal features of t in [0, 1], scaled by 1000 as diffusion models do:
 // t: [B] -> [B, dim] = [cos(1000 t f), sin(1000 t f)]
 torch::Tensor timestep_features(const torch::Tensor& t, const torch::Tensor& freqs) {
   auto args = (t.to(torch::kFloat) * 1000.0).unsqueeze(1) * freqs.unsqueeze(0);
@@ -46,8 +47,6 @@ torch::Tensor timestep_features(const torch::Tensor& t, const torch::Tensor& fre
 }
 
 }  // namespace
-
-torch::Tensor timestep_features(const torch::Tensor& t, int dim) { return timestep_features(t, frequencies(dim)); }
 
 FlowDenoiserImpl::FlowDenoiserImpl(const FlowDenoiserOptions& o) : options(o) {
   const int w = o.width;

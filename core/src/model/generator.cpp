@@ -159,10 +159,7 @@ class ModelGenerator : public Generator {
       for (size_t b = first; b < batch.size(); ++b)
         if (!decoded_scene[b] && frames_of(batch[b]) == frames) same.push_back(static_cast<int64_t>(b));
       auto zs = z.index_select(0, torch::tensor(same)).reshape({-1, z.size(2), z.size(3)});  // [S N, p, r]
-      // Denormalised in place: a second tensor the size of a group's motion
-      // would be fresh memory from the system on every call, and its page
-      // faults cost 8 ms for ten people (norm.denormalize is two operators).
-      auto features = m_.model->vae->decode(zs, frames).mul_(norm.std).add_(norm.mean).contiguous();  // [S N, T, 262]
+      auto features = norm.denormalize_in_place(m_.model->vae->decode(zs, frames)).contiguous();  // [S N, T, 262]
       for (size_t s = 0; s < same.size(); ++s) {
         const auto b = static_cast<size_t>(same[s]);
         scenes[b] = make_scene(batch[b], features.narrow(0, static_cast<int64_t>(s) * p.agents, p.agents), unknown[b]);

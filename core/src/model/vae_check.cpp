@@ -86,7 +86,7 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
   auto reconstruct = [&](const FloatArray& f, int64_t T) {
     auto x = torch::from_blob(const_cast<float*>(f.data.data()), {1, f.rows(), f.row_size()}).slice(1, 0, T).clone();
     auto mu = m.model->vae->encode(norm.normalize(x), {}).mu;
-    return Reconstruction{x, norm.denormalize(m.model->vae->decode(mu, T)), mu};
+    return Reconstruction{x, norm.denormalize_in_place(m.model->vae->decode(mu, T)), mu};
   };
   for (const auto& clip : clips) {
     int64_t T = m.metadata.config.max_frames;
@@ -151,7 +151,7 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
     // The neighbour's latent decoded at this clip's length: as good as the
     // clip's own latent means the decoder ignores z.
     auto other = previous_mu.defined() ? previous_mu : mu;
-    r.swapped_latent_error_m += mean_distance(positions(norm.denormalize(m.model->vae->decode(other, T))), q);
+    r.swapped_latent_error_m += mean_distance(positions(norm.denormalize_in_place(m.model->vae->decode(other, T))), q);
     previous_mu = mu;
     ++r.clips;
   }

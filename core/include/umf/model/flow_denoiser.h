@@ -33,8 +33,6 @@ struct FlowDenoiserOptions {
   static FlowDenoiserOptions sflow(const UmfConfig& c);
 };
 
-// Sinusoidal features of t in [0, 1] (scaled by 1000, as diffusion models do): [B] -> [B, dim].
-torch::Tensor timestep_features(const torch::Tensor& t, int dim);
 
 // The tokens after the time embedding, with their positions: the data-set
 // token, the pooled text token and (with text tokens) the text, for a batch
@@ -76,7 +74,7 @@ struct FlowDenoiserImpl : torch::nn::Module {
   TransformerStack stack{nullptr};
 
  private:
-  torch::Tensor time_frequencies_;  // of timestep_features, made once (not a weight)
+  torch::Tensor time_frequencies_;  // of the time embedding's sinusoids, made once (not a weight)
 };
 TORCH_MODULE(FlowDenoiser);
 

@@ -23,6 +23,10 @@ struct FeatureNorm {
   static FeatureNorm from(const NormalizationStats& stats);
   static FeatureNorm identity(int dim);
   torch::Tensor denormalize(const torch::Tensor& x) const { return x * std + mean; }
+  // The same in x itself, for a tensor nothing else holds (a decoder's output):
+  // a second tensor the size of a group's motion is fresh memory from the
+  // system on every call, and its page faults cost 8 ms for ten people.
+  torch::Tensor denormalize_in_place(torch::Tensor x) const { return x.mul_(std).add_(mean); }
   torch::Tensor normalize(const torch::Tensor& x) const { return (x - mean) / std; }
 };
 

@@ -28,6 +28,7 @@ add_library(umf_model
   src/model/vocabulary.cpp
   src/model/transformer.cpp
   src/model/packed_linear.cpp
+  src/model/tensor_parallel_stack.cpp
   src/model/short_sequence_kernels.cpp
   src/model/text_encoder.cpp
   src/model/samplers.cpp
@@ -45,7 +46,10 @@ add_library(umf_model
 target_include_directories(umf_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # oneDNN (libtorch's own, from Debian's libdnnl-dev) for the packed weights of generation.
 find_package(dnnl REQUIRED)
-target_link_libraries(umf_model PUBLIC umf_core ${TORCH_LIBRARIES} PRIVATE DNNL::dnnl)
+# OpenMP (libgomp, libtorch's own thread pool): the tensor-parallel stack's
+# two threads, and at::parallel_for, which without it runs on one thread.
+find_package(OpenMP REQUIRED)
+target_link_libraries(umf_model PUBLIC umf_core ${TORCH_LIBRARIES} PRIVATE DNNL::dnnl OpenMP::OpenMP_CXX)
 # Where `umf generate` finds the embedded default model when no --model is given.
 target_compile_definitions(umf_model PRIVATE UMF_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/samples/models/umf-default.umf")
 

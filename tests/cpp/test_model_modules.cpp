@@ -16,6 +16,7 @@
 #include "umf/model/packed_linear.h"
 #include "umf/model/pflow.h"
 #include "umf/model/sflow.h"
+#include "umf/model/tensor_parallel_stack.h"
 #include "umf/model/text_encoder.h"
 #include "umf/retarget/skeleton.h"
 
@@ -606,6 +607,65 @@ TEST_F(PackedLinearTest, GenerationKernelsFollowLibtorchsTransformer) {
     }
   }
   torch::set_num_threads(1);
+}
+
+// A pre-norm stack split between two threads (tensor_parallel_stack.h) gives
+// libtorch's result up to rounding, with and without padded keys, and the
+// same bytes on one thread, on two and on a new thread's whole machine: the
+// halves and the order of their sums do not depend on who runs them.
+TEST_F(PackedLinearTest, TensorParallelStackGivesTheSameBytesOnAnyThreadCount) {
+  TransformerStack stack(TransformerOptions{64, 4, 128, 0.0, true}, 3);
+  stack->eval();
+  auto split = TensorParallelStack::split(*stack);
+  ASSERT_TRUE(split);
+  torch::NoGradGuard no_grad;
+  for (auto [B, L] : std::vector<std::pair<int64_t, int64_t>>{{2, 7}, {2, 19}, {5, 13}, {1, 1}}) {
+    const auto x = torch::randn({B, L, 64});
+    auto valid = torch::ones({B, L}, torch::kBool);
+    if (B > 1) valid[1].slice(0, (L + 1) / 2).fill_(false);
+    for (const auto& keys : {torch::Tensor(), valid}) {
+      const std::string what = std::to_string(B) + " x " + std::to_string(L) + (keys.defined() ? " masked" : "");
+      const auto expected = stack->forward(x, keys);
+      torch::set_num_threads(1);
+      const auto one = split->forward(x, keys);
+      torch::set_num_threads(2);
+      const auto two = split->forward(x, keys);
+      torch::Tensor fresh;
+      std::thread([&] {
+        torch::NoGradGuard no_grad_here;
+        fresh = split->forward(x, keys);
+      }).join();
+      ASSERT_TRUE(one.defined() && two.defined() && fresh.defined()) << what;
+      EXPECT_LT(max_abs_diff(two, expected), 2e-5 * expected.abs().max().item<double>()) << what;
+      EXPECT_TRUE(torch::equal(one, two)) << what << ": one thread and two";
+      EXPECT_TRUE(torch::equal(fresh, two)) << what << ": a new thread";
+    }
+  }
+  EXPECT_THROW(split->forward(torch::randn({2, 7, 64}), torch::ones({2, 6}, torch::kBool)), c10::Error)
+      << "a key mask of the wrong size";
+  EXPECT_FALSE(split->forward(torch::randn({2, 7, 32}), {}).defined()) << "another width is not this stack's";
+  torch::set_num_threads(1);
+  // Post-norm blocks, an odd number of heads and heads narrower than 8 cannot be split.
+  EXPECT_FALSE(TensorParallelStack::split(*TransformerStack(TransformerOptions{64, 4, 128, 0.0, false}, 2)));
+  EXPECT_FALSE(TensorParallelStack::split(*TransformerStack(TransformerOptions{48, 3, 96, 0.0, true}, 2)));
+  EXPECT_FALSE(TensorParallelStack::split(*TransformerStack(TransformerOptions{32, 8, 64, 0.0, true}, 2)));
+}
+
+// The split runs only where the stack is evaluated: a stack training with
+// dropout keeps libtorch's blocks, so that the dropout still happens.
+TEST_F(PackedLinearTest, TensorParallelStackLeavesDropoutToTraining) {
+  TransformerStack stack(TransformerOptions{64, 4, 128, 0.5, true}, 2);
+  auto packed = PackedWeights::pack(*stack);
+  ASSERT_TRUE(packed->find(stack.get()));
+  torch::NoGradGuard no_grad;
+  PackedWeightsScope scope(packed.get());
+  const auto x = torch::randn({2, 7, 64});
+  stack->train();
+  EXPECT_FALSE(tensor_parallel_forward(*stack, x, {}).defined());
+  EXPECT_FALSE(torch::equal(stack->forward(x, {}), stack->forward(x, {}))) << "dropout draws anew";
+  stack->eval();
+  EXPECT_TRUE(tensor_parallel_forward(*stack, x, {}).defined());
+  EXPECT_TRUE(torch::equal(stack->forward(x, {}), stack->forward(x, {})));
 }
 
 // Threads that share packed layers, and threads that come and go (each binds

@@ -19,6 +19,8 @@
 namespace umf {
 
 class PackedLinear;
+class TensorParallelStack;
+struct TransformerStackImpl;
 
 // Packed copies of every Linear of a module tree whose weights no longer change.
 class PackedWeights {
@@ -28,10 +30,13 @@ class PackedWeights {
   ~PackedWeights();
 
   const PackedLinear* find(const torch::nn::LinearImpl* layer) const;
+  // The two-thread split of a pre-norm stack (tensor_parallel_stack.h), or nullptr.
+  const TensorParallelStack* find(const TransformerStackImpl* stack) const;
   size_t size() const { return layers_.size(); }
 
  private:
   std::unordered_map<const torch::nn::LinearImpl*, std::unique_ptr<PackedLinear>> layers_;
+  std::unordered_map<const TransformerStackImpl*, std::unique_ptr<TensorParallelStack>> stacks_;
 };
 
 // While alive, linear() on this thread uses `weights` (nullptr: none).
@@ -52,6 +57,12 @@ torch::Tensor linear(torch::nn::LinearImpl& layer, const torch::Tensor& x);
 
 // gelu(layer(x)) (erf GELU, libtorch's default), in one pass with the packed weights.
 torch::Tensor linear_gelu(torch::nn::LinearImpl& layer, const torch::Tensor& x);
+
+// stack(x) on its two-thread split (tensor_parallel_stack.h) inside a scope
+// with weights, when no gradient is recorded and no dropout is active;
+// undefined where the stack must run block by block.
+torch::Tensor tensor_parallel_forward(TransformerStackImpl& stack, const torch::Tensor& x,
+                                      const torch::Tensor& key_valid);
 
 // True inside a scope with weights while no gradient is recorded and autocast
 // is off: where generation's own kernels may replace libtorch's operators.

@@ -5,6 +5,7 @@ add_library(umf_retarget
   src/foot_lock.cpp
   src/body_capsules.cpp
   src/agent_separation.cpp
+  src/striped_threads.cpp
   src/bvh.cpp
   src/atomic_file.cpp
   src/scene.cpp
@@ -17,7 +18,9 @@ add_library(umf_retarget
   src/gltf.cpp
 )
 target_include_directories(umf_retarget PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(umf_retarget PUBLIC glm::glm nlohmann_json::nlohmann_json PRIVATE assimp::assimp)
+# OpenMP (libgomp, the pool libtorch uses too) for run_striped's threads.
+find_package(OpenMP REQUIRED)
+target_link_libraries(umf_retarget PUBLIC glm::glm nlohmann_json::nlohmann_json PRIVATE assimp::assimp OpenMP::OpenMP_CXX)
 target_compile_definitions(umf_retarget PUBLIC GLM_ENABLE_EXPERIMENTAL)
 # Square roots of whole vectors: sqrt never sets errno there (its arguments
 # are sums of squares), and the errno check would keep it one lane at a time.

@@ -296,9 +296,10 @@ float clearing_distance(int frames, const std::function<float(int, float)>& dept
   return std::numeric_limits<float>::infinity();
 }
 
-// Each thread of the separation takes two items at least: three people took
-// 2.2 ms on two threads with one pair per thread, against 0.9 ms on one.
-constexpr int kLeastItemsPerThread = 2;
+// One item a thread is enough: the threads are the pool's, already started
+// (with new threads, three people took 2.2 ms on two threads, one pair
+// each, against 0.9 ms on one).
+constexpr int kLeastItemsPerThread = 1;
 
 void run_striped(int count, int workers, const std::function<void(int)>& fn) {
   umf::run_striped(count, workers, kLeastItemsPerThread, [&](int i, int) { fn(i); });

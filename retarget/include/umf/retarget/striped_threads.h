@@ -4,34 +4,17 @@
 // every thread has stopped.
 #pragma once
 
-#include <algorithm>
-#include <exception>
-#include <thread>
-#include <vector>
+#include <functional>
 
 namespace umf {
 
 // Calls fn(i, worker) for i in [0, count) on up to `workers` threads (0: one
 // per core), each thread taking `least_per_thread` items or more: starting a
-// thread for one small item costs more than the item.
-template <typename Fn>
-void run_striped(int count, int workers, int least_per_thread, Fn&& fn) {
-  if (workers <= 0) workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  workers = std::clamp(workers, 1, std::max(1, count / std::max(1, least_per_thread)));
-  std::vector<std::exception_ptr> failed(static_cast<size_t>(workers));
-  auto stripe = [&](int worker) {
-    try {
-      for (int i = worker; i < count; i += workers) fn(i, worker);
-    } catch (...) {
-      failed[static_cast<size_t>(worker)] = std::current_exception();
-    }
-  };
-  std::vector<std::thread> helpers;
-  for (int worker = 1; worker < workers; ++worker) helpers.emplace_back(stripe, worker);
-  stripe(0);
-  for (auto& helper : helpers) helper.join();
-  for (const auto& e : failed)
-    if (e) std::rethrow_exception(e);
-}
+// thread for one small item costs more than the item. The threads are
+// OpenMP's (libtorch's own pool): new threads cost 30-60 us each here, and
+// the pool's threads, still waiting on a core after the model's last
+// product, would contend with them. Inside a parallel region it runs on the
+// calling thread alone.
+void run_striped(int count, int workers, int least_per_thread, const std::function<void(int, int)>& fn);
 
 }  // namespace umf

@@ -201,7 +201,10 @@ Contact deepest_contact(const TrunkSegments& a, glm::vec2 shift_a, const TrunkSe
   return best;
 }
 
-// Horizontal reach of a pose's trunk capsules around its pelvis, for quick rejection.
+// Horizontal reach of a pose's trunk capsules around its pelvis, for quick
+// rejection: every trunk bone runs between trunk joints, and no capsule is
+// wider than 0.12 m (body_capsules.cpp), so a gap between two reaches is a
+// gap between all their capsules.
 float trunk_reach(const JointPositions& p) {
   float reach = 0.0f;
   for (int j : kTrunkBones) reach = std::max(reach, glm::length(glm::vec2(p[j].x - p[0].x, p[j].z - p[0].z)));
@@ -357,7 +360,15 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
     const glm::vec3& pb = scene.agents[b].joints.frames[t][0];
     const glm::vec2 sb = shift[b][t] + extra;
     const glm::vec2 apart = glm::vec2(pb.x, pb.z) + sb - glm::vec2(pa.x, pa.z) - shift[a][t];
-    if (glm::length(apart) > reach[a][t] + reach[b][t] + pair.clearance) return Contact{};
+    // Too far apart for any trunk capsules to come within the clearance: the
+    // gap is how far b may move before they might, as the highest bound of
+    // deepest_contact is (searches skip the frame until then).
+    const float gap = glm::length(apart) - (reach[a][t] + reach[b][t] + pair.clearance);
+    if (gap > 0.0f) {
+      Contact far;
+      far.depth = -gap;
+      return far;
+    }
     return deepest_contact(segments[a][t], shift[a][t], segments[b][t], sb, pair.clearance);
   };
   auto deepest_overlap = [&](const std::vector<Pair>& pairs) {

@@ -1,5 +1,7 @@
 #include "umf/model/packed_linear.h"
 
+#include <omp.h>
+
 #include <string>
 
 #include <ATen/autocast_mode.h>
@@ -46,8 +48,15 @@ void PackedLinear::multiply(const float* x, int64_t rows, float* y, bool then_ge
   a->src.set_data_handle(const_cast<float*>(x));
   a->dst.set_data_handle(y);
   thread_local dnnl::stream stream(cpu_engine());
+  // A small product is quicker on the calling thread alone than handed to
+  // the pool and waited for: below a million multiply-adds (the time
+  // embedding's 2 rows, a latent's 32 x 32 -> 256) by 1-5 us of 3-9.
+  const bool alone = rows * in_ * out_ < kOneThreadMultiplyAdds && !omp_in_parallel() && omp_get_max_threads() > 1;
+  const int team = omp_get_max_threads();
+  if (alone) omp_set_num_threads(1);
   plan.matmul.execute(stream, a->map);
   stream.wait();
+  if (alone) omp_set_num_threads(team);
 }
 
 std::shared_ptr<PackedLinear::Arguments> PackedLinear::arguments_for(const Plan& plan) const {

@@ -56,6 +56,8 @@ class PackedLinear {
     mutable std::map<std::thread::id, std::shared_ptr<Arguments>> arguments;
   };
 
+  static constexpr int64_t kOneThreadMultiplyAdds = int64_t{1} << 20;
+
   // Threads that come and go (the add-on generates on a new one each time)
   // would grow the map without end: past this many it starts again.
   static constexpr size_t kThreadsKept = 16;

@@ -143,20 +143,37 @@ const std::array<int, kNumJoints>& aimed_child() {
 }
 
 // Least-squares rotation taking the rest vectors onto the observed ones, by
-// the fixed-point iteration of Mueller et al. (2016) started from q: robust,
-// a few iterations from a good start, exact when the vectors are rigid.
+// Newton's method on the rotation started from q: with r = q rest, the fit
+// sum(o . R r) has gradient sum(r x o) (the torque) and Hessian
+// sum((o r^T + r o^T) / 2) - sum(o . r) I in a small turn. Mueller et al.'s
+// fixed-point step (2016), torque / sum(o . r), drops the first part of the
+// Hessian: robust, but it gains only a factor of 0.8-0.9 an iteration near
+// the fit, and 20 of them left 1e-5 rad. Newton's step is taken where it
+// climbs, and Mueller's elsewhere.
+constexpr float kLongestNewtonTurn = 0.25f;  // rad: a longer Newton step is not trusted
+// rad: settled. Newton's steps then wander at float rounding, 1e-8 to 2e-7.
+constexpr float kSettledTurn = 1e-6f;
+
 glm::quat fit_rotation(glm::quat q, const glm::vec3* rest, const glm::vec3* observed, int n) {
   for (int iteration = 0; iteration < 20; ++iteration) {
     glm::vec3 torque(0.0f);
+    glm::mat3 spread(0.0f);
     float alignment = 0.0f;
     for (int i = 0; i < n; ++i) {
-      glm::vec3 r = q * rest[i];
+      const glm::vec3 r = q * rest[i];
       torque += glm::cross(r, observed[i]);
       alignment += glm::dot(r, observed[i]);
+      spread += glm::outerProduct(observed[i], r) + glm::outerProduct(r, observed[i]);
     }
     glm::vec3 omega = torque / (std::abs(alignment) + 1e-12f);
+    const glm::mat3 hessian = 0.5f * spread - alignment * glm::mat3(1.0f);
+    const float det = glm::determinant(hessian);
+    if (std::isfinite(det) && std::abs(det) > 1e-12f) {
+      const glm::vec3 newton = -(glm::inverse(hessian) * torque);
+      if (glm::dot(newton, torque) > 0.0f && glm::length(newton) < kLongestNewtonTurn) omega = newton;
+    }
     float angle = glm::length(omega);
-    if (!(angle > 1e-7f)) break;
+    if (!(angle > kSettledTurn)) break;
     q = glm::normalize(glm::angleAxis(angle, omega / angle) * q);
   }
   return q;

@@ -232,6 +232,34 @@ TEST(SolveRotations, EstimatedSkeletonOnNoisyJointsStaysClose) {
   EXPECT_LT(err.mean(), 0.02);
 }
 
+// On noisy joints the pelvis's rotation is the least-squares fit of its three
+// children (hips and spine), not merely near it: at the solved rotation the
+// fit's gradient, the torque sum(R o_i x p_i) of the rest offsets turned onto
+// the observed ones, vanishes up to float rounding. (The fixed-point iteration
+// used before stopped 1e-5 rad short: a relative torque of 1e-5.)
+TEST(SolveRotations, BranchingJointsAreTheLeastSquaresFit) {
+  double worst = 0.0;
+  for (size_t k = 0; k < 4; ++k) {
+    const auto& truth = corpus_clips()[k];
+    JointMotion noisy = noisy_joints(forward_kinematics(truth), 40 + k, 0.01f, 0.0f);
+    RotationMotion solved = solve_rotations(noisy, truth.skeleton, unsmoothed());
+    for (int t = 0; t < noisy.num_frames(); ++t) {
+      const JointPositions& p = noisy.frames[t];
+      const glm::quat pelvis = solved.rotations[t][kPelvis];
+      glm::dvec3 torque(0.0);
+      double scale = 0.0;
+      for (int child : {kLeftHip, kRightHip, kSpine1}) {
+        const glm::vec3 r = pelvis * truth.skeleton.offsets[child], o = p[child] - p[kPelvis];
+        torque += glm::dvec3(glm::cross(r, o));
+        scale += glm::length(r) * glm::length(o);
+      }
+      worst = std::max(worst, glm::length(torque) / scale);
+    }
+  }
+  std::printf("pelvis fit: largest relative torque left %.2e\n", worst);
+  EXPECT_LT(worst, 2e-6);
+}
+
 TEST(SolveRotations, TwistErrorAgainstTrueRotationsIsBounded) {
   Stats none, noisy, exact;
   std::vector<Stats> per_joint(kNumJoints);

@@ -85,6 +85,7 @@ TransformerStackImpl::TransformerStackImpl(const TransformerOptions& o, int laye
 
 torch::Tensor TransformerStackImpl::forward(torch::Tensor x, const torch::Tensor& key_valid) {
   // x: [B, L, d] -> [B, L, d]
+  // Generating, a pre-norm stack runs split between two threads (tensor_parallel_stack.h).
   if (auto y = tensor_parallel_forward(*this, x, key_valid); y.defined()) return y;
   for (auto& block : *blocks) x = block->as<TransformerBlock>()->forward(x, key_valid);
   return layer_norm(*norm, x);

@@ -611,8 +611,9 @@ TEST_F(PackedLinearTest, GenerationKernelsFollowLibtorchsTransformer) {
 
 // A pre-norm stack split between two threads (tensor_parallel_stack.h) gives
 // libtorch's result up to rounding, with and without padded keys, and the
-// same bytes on one thread, on two and on a new thread's whole machine: the
-// halves and the order of their sums do not depend on who runs them.
+// same bytes on one thread, on two, on a new thread's whole machine and on
+// several threads at once: the halves and the order of their sums do not
+// depend on who runs them.
 TEST_F(PackedLinearTest, TensorParallelStackGivesTheSameBytesOnAnyThreadCount) {
   TransformerStack stack(TransformerOptions{64, 4, 128, 0.0, true}, 3);
   stack->eval();
@@ -640,6 +641,22 @@ TEST_F(PackedLinearTest, TensorParallelStackGivesTheSameBytesOnAnyThreadCount) {
       EXPECT_TRUE(torch::equal(one, two)) << what << ": one thread and two";
       EXPECT_TRUE(torch::equal(fresh, two)) << what << ": a new thread";
     }
+  }
+  // Several threads running the same split at once (two generators on one
+  // model), each on its own team, get the bytes of one alone.
+  {
+    const auto x = torch::randn({2, 19, 64});
+    torch::set_num_threads(2);
+    const auto expected = split->forward(x, {});
+    std::vector<int> mismatches(4, 0);
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 4; ++t)
+      threads.emplace_back([&, t] {
+        torch::NoGradGuard no_grad_here;
+        for (int i = 0; i < 25; ++i) mismatches[t] += !torch::equal(split->forward(x, {}), expected);
+      });
+    for (auto& thread : threads) thread.join();
+    EXPECT_EQ(std::accumulate(mismatches.begin(), mismatches.end(), 0), 0) << "threads at once";
   }
   EXPECT_THROW(split->forward(torch::randn({2, 7, 64}), torch::ones({2, 6}, torch::kBool)), c10::Error)
       << "a key mask of the wrong size";

@@ -69,6 +69,7 @@ std::shared_ptr<PackedLinear::Arguments> PackedLinear::arguments_for(const Plan&
   a->dst = dnnl::memory(plan.dst, cpu_engine(), DNNL_MEMORY_NONE);
   a->map = {{DNNL_ARG_SRC, a->src}, {DNNL_ARG_WEIGHTS, *plan.weights}, {DNNL_ARG_DST, a->dst}};
   if (bias_.defined()) a->map.emplace(DNNL_ARG_BIAS, dnnl::memory(plan.bias, cpu_engine(), bias_.data_ptr<float>()));
+  if (plan.scratchpad.get_size() > 0) a->map.emplace(DNNL_ARG_SCRATCHPAD, dnnl::memory(plan.scratchpad, cpu_engine()));
   return plan.arguments.emplace(std::this_thread::get_id(), a).first->second;
 }
 
@@ -86,6 +87,11 @@ const PackedLinear::Plan& PackedLinear::plan_for(int64_t rows, bool then_gelu) c
   const auto desc = bias_.defined() ? dnnl::matmul::desc(plan.src, any_weights, plan.bias, plan.dst)
                                     : dnnl::matmul::desc(plan.src, any_weights, plan.dst);
   dnnl::primitive_attr attributes;
+  // Each thread brings its own scratch memory (in its Arguments): the
+  // library's own is one per primitive, and threads running the same
+  // primitive at once overwrote each other's there (one product in 90 came
+  // out different when a small one ran on one thread each).
+  attributes.set_scratchpad_mode(dnnl::scratchpad_mode::user);
   if (then_gelu) {
     dnnl::post_ops gelu;
     gelu.append_eltwise(1.0f, dnnl::algorithm::eltwise_gelu_erf, 0.0f, 0.0f);
@@ -111,6 +117,7 @@ const PackedLinear::Plan& PackedLinear::plan_for(int64_t rows, bool then_gelu) c
       stream.wait();
       plan.weights = &packed_.back();
     }
+    plan.scratchpad = pd.scratchpad_desc();
     plan.matmul = dnnl::matmul(pd);
   }
   return plans_.emplace(key, std::move(plan)).first->second;

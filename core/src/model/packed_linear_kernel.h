@@ -48,7 +48,7 @@ class PackedLinear {
   };
 
   struct Plan {
-    dnnl::memory::desc src, bias, dst;
+    dnnl::memory::desc src, bias, dst, scratchpad;
     dnnl::matmul matmul;
     const dnnl::memory* weights = nullptr;
     bool fast = false;

@@ -34,8 +34,8 @@ struct BenchOptions {
 };
 
 // Wall time of one generation and of its parts: P-Flow, the only part the
-// pyramid changes, ends at its last field evaluation, which the progress
-// callback reports under the stage name "P-Flow"; the S-Flow passes end
+// pyramid changes, ends when the progress callback reports its last field
+// evaluation done, under the stage name "P-Flow"; the S-Flow passes end
 // where the decode begins; `after` is the decode, the solve and keeping
 // people apart.
 struct Timing {

@@ -54,10 +54,10 @@ torch::Tensor PFlowImpl::sample(const TextCondition& cond_pair, const torch::Ten
     const int k = K - 1;
     auto z = torch::randn({B, schedule.tokens(k), r}, o.generator, torch::kFloat);
     VelocityField field = [&](const torch::Tensor& x, double t) {
-      if (o.after_evaluation) o.after_evaluation();
       // The stage was trained on d z / d t' over its window; rescale to absolute time.
-      return denoiser_velocity(denoiser, x, t, prefix, o.guidance, k) /
-             (schedule.end(k) - schedule.start(k));
+      auto v = denoiser_velocity(denoiser, x, t, prefix, o.guidance, k) / (schedule.end(k) - schedule.start(k));
+      if (o.after_evaluation) o.after_evaluation();
+      return v;
     };
     return integrate(o.method, field, z, 0.0, 1.0, o.steps[k]);
   }
@@ -69,8 +69,9 @@ torch::Tensor PFlowImpl::sample(const TextCondition& cond_pair, const torch::Ten
     const double s = schedule.start(k), e = schedule.end(k);
     // The network predicts d z / d t' (t' rescaled to [0, 1] in the stage); it sees absolute t.
     VelocityField field = [&](const torch::Tensor& x, double tr) {
+      auto v = denoiser_velocity(denoiser, x, s + tr * (e - s), prefix, o.guidance, k);
       if (o.after_evaluation) o.after_evaluation();
-      return denoiser_velocity(denoiser, x, s + tr * (e - s), prefix, o.guidance, k);
+      return v;
     };
     z = integrate(o.method, field, z, 0.0, 1.0, o.steps[k]);
   }

@@ -100,8 +100,9 @@ torch::Tensor SFlowImpl::sample(const torch::Tensor& prev, const TextCondition& 
   auto C = context(prev);
   const FlowPrefix prefix = sampling_prefix(denoiser, context_tokens(dataset, prev.size(1), group_scene), cond_pair);
   VelocityField field = [&](const torch::Tensor& x, double t) {
+    auto v = denoiser_velocity(denoiser, x, t, prefix, o.guidance, level);
     if (o.after_evaluation) o.after_evaluation();
-    return denoiser_velocity(denoiser, x, t, prefix, o.guidance, level);
+    return v;
   };
   return integrate(o.method, field, reaction_start(C, prev.size(1), o.generator), 0.0, 1.0, o.steps[0]);
 }

@@ -29,7 +29,7 @@ struct FlowSampleOptions {
   double guidance = 3.0;       // 1 = conditional branch only
   Integrator method = Integrator::kEuler;
   c10::optional<at::Generator> generator;
-  // Called before every evaluation of the velocity field (progress, cancel by throwing).
+  // Called after every evaluation of the velocity field (progress; cancel by throwing).
   std::function<void()> after_evaluation;
 };
 

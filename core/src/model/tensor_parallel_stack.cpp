@@ -125,7 +125,7 @@ torch::Tensor TensorParallelStack::forward(const torch::Tensor& x, const torch::
   const int64_t B = x.size(0), L = x.size(1), rows = B * L, d = width_, F = ff_;
   const int threads = omp_in_parallel() ? 1 : std::max(1, at::get_num_threads());
   if (threads > kHalves && rows > kRowsForTwoThreadsOnly) return {};
-  // Every primitive is made here, before the threads start: inside, nothing may throw before a barrier.
+  // Every primitive is made here, before the threads start, so that the team only runs them.
   for (const Block& block : blocks_)
     for (const auto& half : block.halves)
       if (!half.qkv->prepare(rows, false) || !half.out->prepare(rows, false) || !half.ff1->prepare(rows, true) ||
@@ -187,16 +187,18 @@ torch::Tensor TensorParallelStack::forward(const torch::Tensor& x, const torch::
     ThreadRows& mine = thread_rows[t];
     std::copy(in, in + rows * d, mine.x.begin());
     for (const Block& block : blocks_) {
+      // This thread's halves: both on a team of one.
+      auto for_my_halves = [&](const auto& work) {
+        for (int h = t; h < kHalves; h += n) work(block.halves[h], half_rows[h], h);
+      };
       guarded([&] {
         layer_norm_rows(mine.x.data(), block.gamma1.data_ptr<float>(), block.beta1.data_ptr<float>(), rows, d,
                         block.eps1, mine.normed.data());
-        for (int h = t; h < kHalves; h += n) {
-          const auto& half = block.halves[h];
-          HalfRows& work = half_rows[h];
+        for_my_halves([&](const Block::Half& half, HalfRows& work, int h) {
           half.qkv->multiply(mine.normed.data(), rows, work.qkv.data(), false);
           attend_short_sequences(work.qkv.data(), mask, B, L, heads_ / kHalves, d / heads_, work.attended.data());
           half.out->multiply(work.attended.data(), rows, partial_of(0, h), false);
-        }
+        });
       });
 #pragma omp barrier
       guarded([&] {
@@ -204,12 +206,10 @@ torch::Tensor TensorParallelStack::forward(const torch::Tensor& x, const torch::
                          mine.h.data());
         layer_norm_rows(mine.h.data(), block.gamma2.data_ptr<float>(), block.beta2.data_ptr<float>(), rows, d,
                         block.eps2, mine.normed.data());
-        for (int h = t; h < kHalves; h += n) {
-          const auto& half = block.halves[h];
-          HalfRows& work = half_rows[h];
+        for_my_halves([&](const Block::Half& half, HalfRows& work, int h) {
           half.ff1->multiply(mine.normed.data(), rows, work.units.data(), true);
           half.ff2->multiply(work.units.data(), rows, partial_of(1, h), false);
-        }
+        });
       });
 #pragma omp barrier
       guarded([&] {

@@ -9,6 +9,8 @@
 // thread, a PackedWeightsScope around the forward passes. Layers call
 // umf::linear(*layer, x), which uses the packed copy inside a scope and
 // libtorch's linear everywhere else (training, bf16 autocast, gradients).
+// Pre-norm transformer stacks are packed a second time, cut in two halves
+// for two threads (tensor_parallel_stack.h), and run so inside a scope.
 #pragma once
 
 #include <memory>

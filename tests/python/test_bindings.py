@@ -213,6 +213,35 @@ def test_generate_releases_the_gil(generator):
     assert during > 10000
 
 
+def test_generators_on_several_threads_at_once_match_one_alone(generator):
+    # Threads sharing one model share its packed products and split stacks.
+    # Whatever else they share must not change a result. (The race this kind
+    # of sharing once had, a scratch buffer, changed one product in about 90;
+    # the C++ tests PackedLayersServeSeveralThreadsAtOnce and
+    # TensorParallelStackGivesTheSameBytesOnAnyThreadCount catch it. Here it
+    # seldom reached a whole generation.)
+    kwargs = dict(agents=3, seconds=2.0, seed=5, threads=2)
+    expected = generator.generate("two people shake hands, then a third walks up and waves", **kwargs)
+    results, errors = [], []
+
+    def run():
+        try:
+            for _ in range(3):
+                results.append(generator.generate("two people shake hands, then a third walks up and waves", **kwargs))
+        except Exception as error:  # reported below, not lost in the thread
+            errors.append(error)
+
+    threads = [threading.Thread(target=run) for _ in range(3)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert not errors
+    assert len(results) == 9
+    for scene in results:
+        np.testing.assert_array_equal(scene.positions, expected.positions)
+
+
 def test_scene_json_round_trip(scene, tmp_path):
     path = tmp_path / "scene.json"
     umf.write_scene_json(scene, str(path))

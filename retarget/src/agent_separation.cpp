@@ -430,8 +430,13 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         step_of.push_back(k);
       }
       // Every other frame: what a frame between two clear ones still lacks, the local steps after it add.
+      // Every search starts from where the mover stands now, the same for all directions: measured once.
+      std::vector<float> standing((T + 1) / 2);
+      run_striped(static_cast<int>(standing.size()), workers, [&](int i) { standing[i] = depth_at(2 * i, glm::vec2(0.0f)); });
       auto whole_clip_distance = [&](const glm::vec2& direction, float farthest) {
-        return clearing_distance((T + 1) / 2, [&](int i, float r) { return depth_at(2 * i, r * direction); }, farthest);
+        return clearing_distance(
+            (T + 1) / 2, [&](int i, float r) { return r == 0.0f ? standing[i] : depth_at(2 * i, r * direction); },
+            farthest);
       };
       // As for a stretch, the first candidate keeps how the people stood
       // (walking side by side stays side by side) unless another direction
@@ -501,10 +506,16 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         const int stride = std::max(1, (end - first) / kSampledFrames);
         for (int t = first; t < end; t += stride) sampled.push_back(t);
         sampled.push_back(static_cast<int>(std::max_element(depth.begin() + first, depth.begin() + end) - depth.begin()));
+        // Every direction's search starts where the mover stands (r = 0). There a
+        // frame of the stretch, in contact, is as deep as `depth` says: the
+        // contacts' deepest, measured for the same pairs already.
+        auto at = [&](int t, float r, const glm::vec2& direction) {
+          return r == 0.0f ? depth[t] : depth_at(t, r * direction);
+        };
         auto longest_move = [&](const glm::vec2& direction, float farthest) {
           float longest = 0.0f;
           for (size_t i = 0; i < sampled.size() && longest <= farthest; ++i)
-            longest = std::max(longest, clearing_distance(1, [&](int, float r) { return depth_at(sampled[i], r * direction); }, farthest));
+            longest = std::max(longest, clearing_distance(1, [&](int, float r) { return at(sampled[i], r, direction); }, farthest));
           return longest;
         };
         // The contacts' own direction keeps how the people stood (side by
@@ -541,7 +552,7 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
           }
         }
         for (int t = first; t < end; ++t) {
-          const float distance = std::isfinite(best) ? clearing_distance(1, [&](int, float r) { return depth_at(t, r * best_direction); })
+          const float distance = std::isfinite(best) ? clearing_distance(1, [&](int, float r) { return at(t, r, best_direction); })
                                                      : std::numeric_limits<float>::infinity();
           // Nothing clears within reach: push out along the contacts' directions.
           if (std::isfinite(distance)) step[t] = distance * best_direction;

@@ -409,8 +409,10 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
     // steps' mean move, or else the contacts' mean direction, is tried first:
     // often nearly the best, it lets the search give up early on every
     // direction longer than it. `depth` and `normal` are the mover's contacts
-    // where it stands; `unmoved`: it has not been moved yet.
-    auto move_as_a_whole = [&](bool unmoved, const std::vector<float>& depth, const std::vector<glm::vec2>& normal) {
+    // where it stands, `deepest` its depth_at there; `unmoved`: it has not
+    // been moved yet.
+    auto move_as_a_whole = [&](bool unmoved, const std::vector<float>& depth, const std::vector<glm::vec2>& normal,
+                               const std::vector<float>& deepest) {
       const std::vector<glm::vec2> stepped_mover = shift[mover], stepped_first = shift[0];
       glm::vec2 mean_move(0.0f), mean_push(0.0f);
       for (int t = 0; t < T; ++t) {
@@ -430,9 +432,13 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         step_of.push_back(k);
       }
       // Every other frame: what a frame between two clear ones still lacks, the local steps after it add.
-      // Every search starts from where the mover stands now, the same for all directions: measured once.
+      // Every search starts from the mover unmoved, the same for all directions: measured once, or, when
+      // it has not been moved yet, already measured where it stands.
       std::vector<float> standing((T + 1) / 2);
-      run_striped(static_cast<int>(standing.size()), workers, [&](int i) { standing[i] = depth_at(2 * i, glm::vec2(0.0f)); });
+      if (unmoved)
+        for (size_t i = 0; i < standing.size(); ++i) standing[i] = deepest[2 * i];
+      else
+        run_striped(static_cast<int>(standing.size()), workers, [&](int i) { standing[i] = depth_at(2 * i, glm::vec2(0.0f)); });
       auto whole_clip_distance = [&](const glm::vec2& direction, float farthest) {
         return clearing_distance(
             (T + 1) / 2, [&](int i, float r) { return r == 0.0f ? standing[i] : depth_at(2 * i, r * direction); },
@@ -575,11 +581,13 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         for (int t = 0; t < T; ++t) contacts[index][t] = contact_at(pairs[index], t, glm::vec2(0.0f));
       });
       std::vector<float> depth(static_cast<size_t>(T), 0.0f);
+      std::vector<float> deepest(static_cast<size_t>(T), -std::numeric_limits<float>::infinity());  // depth_at(t, 0)
       std::vector<glm::vec2> normal(static_cast<size_t>(T), glm::vec2(0.0f));  // depth-weighted push directions
       for (size_t index = 0; index < pairs.size(); ++index)
         for (int t = 0; t < T; ++t) {
           const Contact& c = contacts[index][t];
           depth[t] = std::max(depth[t], c.depth);
+          deepest[t] = std::max(deepest[t], c.depth);
           if (c.depth > 0.0f) normal[t] += c.depth * c.push;
         }
       report.iterations = std::max(report.iterations, iteration);
@@ -588,7 +596,7 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
       if (placed || iteration == o.max_iterations) break;
       const int frames_in_contact = static_cast<int>(std::count_if(depth.begin(), depth.end(), [](float d) { return d > 0.0f; }));
       if (iteration == kLocalIterations || (iteration == 0 && 2 * frames_in_contact >= T))
-        move_as_a_whole(iteration == 0, depth, normal);
+        move_as_a_whole(iteration == 0, depth, normal, deepest);
       else
         step_aside(depth, normal);
     }

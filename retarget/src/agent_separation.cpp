@@ -292,6 +292,8 @@ float clearing_distance(int frames, const std::function<float(int, float)>& dept
       }
       clear = false;
       next = std::max(next, blocked_until[t]);
+      // The next move would already go past `farthest`: the other frames cannot change that.
+      if (next + kMargin > farthest) return std::numeric_limits<float>::infinity();
     }
     if (clear) return r;
     r = next + kMargin;

@@ -11,10 +11,10 @@ namespace umf {
 // Calls fn(i, worker) for i in [0, count) on up to `workers` threads (0: one
 // per core), each thread taking `least_per_thread` items or more: starting a
 // thread for one small item costs more than the item. The threads are
-// OpenMP's (libtorch's own pool): new threads cost 30-60 us each here, and
-// the pool's threads, still waiting on a core after the model's last
-// product, would contend with them. Inside a parallel region it runs on the
-// calling thread alone.
+// OpenMP's (libtorch's own pool): new threads would be started on every
+// call, and the pool's threads, still spinning on the cores after the
+// model's last product, would contend with them. Inside a parallel region
+// it runs on the calling thread alone.
 void run_striped(int count, int workers, int least_per_thread, const std::function<void(int, int)>& fn);
 
 }  // namespace umf

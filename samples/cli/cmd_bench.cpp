@@ -247,11 +247,18 @@ void run_bench(const BenchOptions& o) {
   const size_t per_count = compare_plain ? 2 : 1;
   double t2 = 0.0, previous = 0.0;
   int previous_n = 0;
+  std::string shares;  // each further person's cost as a share of N = 2, step by step from N = 2
   for (size_t i = 0; i < agent_counts.size(); ++i) {
     const int n = agent_counts[i];
     const double t = agent_times[i * per_count].total;
     if (n == 2) t2 = t;
     double per_extra = previous_n > 0 ? (t - previous) / (n - previous_n) : 0.0;
+    if (previous_n >= 2 && t2 > 0.0) {
+      char share[96];
+      std::snprintf(share, sizeof share, "%s%.1f%% from N = %d to %d", shares.empty() ? "" : ", ",
+                    100.0 * per_extra / t2, previous_n, n);
+      shares += share;
+    }
     double gf = budget_flops(config, 45, 5, 10, n, frames) / 1e9;
     std::printf("  %-8d %10.3f %14.3f %10.1f %24.3f\n", n, t, per_extra, gf / t,
                 compare_plain ? agent_times[i * per_count + 1].total : 0.0);
@@ -269,6 +276,7 @@ void run_bench(const BenchOptions& o) {
                 (to.after - from.after) / step);
   }
   if (t2 > 0.0) std::printf("\nN = 2 takes %.3f s (target 0.6 s)\n", t2);
+  if (!shares.empty()) std::printf("each further person adds, of the N = 2 time: %s (target under 30%%)\n", shares.c_str());
   // Keeping people apart runs after the networks; its cost grows with the
   // number of close pairs, so it is shown at the largest N.
   const int most = std::min(10, generator->info().max_agents);

@@ -148,8 +148,9 @@ const std::array<int, kNumJoints>& aimed_child() {
 // sum((o r^T + r o^T) / 2) - sum(o . r) I in a small turn. Mueller et al.'s
 // fixed-point step (2016), torque / sum(o . r), drops the first part of the
 // Hessian: robust, but it gains only a factor of 0.8-0.9 an iteration near
-// the fit, and 20 of them left 1e-5 rad. Newton's step is taken where it
-// climbs, and Mueller's elsewhere.
+// the fit, and 20 of them left 1e-5 rad. Newton's step is taken where the
+// fit curves down in every direction and the step is short, Mueller's
+// elsewhere.
 constexpr float kLongestNewtonTurn = 0.25f;  // rad: a longer Newton step is not trusted
 // rad: settled. Newton's steps then wander at float rounding, 1e-8 to 2e-7.
 constexpr float kSettledTurn = 1e-6f;
@@ -166,11 +167,16 @@ glm::quat fit_rotation(glm::quat q, const glm::vec3* rest, const glm::vec3* obse
       spread += glm::outerProduct(observed[i], r) + glm::outerProduct(r, observed[i]);
     }
     glm::vec3 omega = torque / (std::abs(alignment) + 1e-12f);
-    const glm::mat3 hessian = 0.5f * spread - alignment * glm::mat3(1.0f);
-    const float det = glm::determinant(hessian);
-    if (std::isfinite(det) && std::abs(det) > 1e-12f) {
-      const glm::vec3 newton = -(glm::inverse(hessian) * torque);
-      if (glm::dot(newton, torque) > 0.0f && glm::length(newton) < kLongestNewtonTurn) omega = newton;
+    // Newton's step where the fit curves down in every direction (minus the
+    // Hessian positive definite, by its leading minors against the fit's
+    // own scale), so that the step climbs to the maximum.
+    const glm::mat3 bend = alignment * glm::mat3(1.0f) - 0.5f * spread;  // minus the Hessian
+    const float scale = std::abs(alignment), minor2 = bend[0][0] * bend[1][1] - bend[0][1] * bend[1][0];
+    const float minor3 = glm::determinant(bend);
+    if (bend[0][0] > 1e-3f * scale && minor2 > 1e-6f * scale * scale && minor3 > 1e-9f * scale * scale * scale &&
+        std::isfinite(minor3)) {
+      const glm::vec3 newton = glm::inverse(bend) * torque;
+      if (glm::length(newton) < kLongestNewtonTurn) omega = newton;
     }
     float angle = glm::length(omega);
     if (!(angle > kSettledTurn)) break;

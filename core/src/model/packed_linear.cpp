@@ -39,8 +39,29 @@ torch::Tensor PackedLinear::forward(const torch::Tensor& x, bool then_gelu) cons
   return y.view(shape);
 }
 
+namespace {
+
+// This thread's OpenMP team set to one while alive, and back after, however the scope ends.
+class OneThreadScope {
+ public:
+  explicit OneThreadScope(bool active) : team_(active ? omp_get_max_threads() : 0) {
+    if (team_) omp_set_num_threads(1);
+  }
+  ~OneThreadScope() {
+    if (team_) omp_set_num_threads(team_);
+  }
+  OneThreadScope(const OneThreadScope&) = delete;
+  OneThreadScope& operator=(const OneThreadScope&) = delete;
+
+ private:
+  int team_;
+};
+
+}  // namespace
+
 void PackedLinear::multiply(const float* x, int64_t rows, float* y, bool then_gelu) const {
   const Plan& plan = plan_for(rows, then_gelu);
+  TORCH_CHECK(plan.fast, "packed linear: no fast product for ", rows, " rows (call prepare first)");
   // Each thread binds a plan's arguments once and then only points them at
   // this call's rows: making the memory objects, their map and a stream on
   // every call cost 4 us, more than the product of one row.
@@ -51,12 +72,9 @@ void PackedLinear::multiply(const float* x, int64_t rows, float* y, bool then_ge
   // A small product is quicker on the calling thread alone than handed to
   // the pool and waited for: below a million multiply-adds (the time
   // embedding's 2 rows, a latent's 32 x 32 -> 256) by 1-5 us of 3-9.
-  const bool alone = rows * in_ * out_ < kOneThreadMultiplyAdds && !omp_in_parallel() && omp_get_max_threads() > 1;
-  const int team = omp_get_max_threads();
-  if (alone) omp_set_num_threads(1);
+  OneThreadScope alone(rows * in_ * out_ < kOneThreadMultiplyAdds && !omp_in_parallel() && omp_get_max_threads() > 1);
   plan.matmul.execute(stream, a->map);
   stream.wait();
-  if (alone) omp_set_num_threads(team);
 }
 
 std::shared_ptr<PackedLinear::Arguments> PackedLinear::arguments_for(const Plan& plan) const {
@@ -187,9 +205,9 @@ torch::Tensor linear_gelu(torch::nn::LinearImpl& layer, const torch::Tensor& x) 
 torch::Tensor tensor_parallel_forward(TransformerStackImpl& stack, const torch::Tensor& x,
                                       const torch::Tensor& key_valid) {
   if (!generation_kernels_active() || x.requires_grad()) return {};
-  if (stack.is_training())
-    for (const auto& block : *stack.blocks)
-      if (block->as<TransformerBlock>()->options.dropout > 0.0) return {};
+  for (const auto& block : *stack.blocks)
+    if ((stack.is_training() || block->is_training()) && block->as<TransformerBlock>()->options.dropout > 0.0)
+      return {};
   const TensorParallelStack* split = active_weights->find(&stack);
   return split ? split->forward(x, key_valid) : torch::Tensor();
 }

@@ -58,10 +58,15 @@ std::unique_ptr<TensorParallelStack> TensorParallelStack::split(TransformerStack
   torch::NoGradGuard no_grad;
   auto copy = [](const torch::Tensor& t) { return t.detach().contiguous().clone(); };
   for (size_t l = 0; l < stack.blocks->size(); ++l) {
-    const auto& b = *stack.blocks[l]->as<TransformerBlock>();
-    if (!b.options.norm_first || b.options.width != d || b.options.heads != H || b.options.ff != F || !affine(*b.norm1) ||
-        !affine(*b.norm2) || b.attn->qkv->weight.scalar_type() != torch::kFloat || !b.attn->qkv->bias.defined() ||
-        !b.attn->out->bias.defined() || !b.ff1->bias.defined() || !b.ff2->bias.defined())
+    const auto* block_module = stack.blocks[l]->as<TransformerBlock>();
+    if (!block_module) return nullptr;
+    const auto& b = *block_module;
+    auto usable = [](const torch::nn::Linear& layer) {
+      return layer->weight.scalar_type() == torch::kFloat && layer->bias.defined();
+    };
+    if (!b.options.norm_first || b.options.width != d || b.options.heads != H || b.attn->heads != H ||
+        b.options.ff != F || !affine(*b.norm1) || !affine(*b.norm2) || !usable(b.attn->qkv) || !usable(b.attn->out) ||
+        !usable(b.ff1) || !usable(b.ff2))
       return nullptr;
     Block block;
     const int64_t dh = d / kHalves, fh = F / kHalves;

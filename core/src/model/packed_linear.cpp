@@ -30,10 +30,11 @@ PackedLinear::PackedLinear(const torch::Tensor& weight, const torch::Tensor& bia
       out_(weight.size(0)) {}
 
 torch::Tensor PackedLinear::forward(const torch::Tensor& x, bool then_gelu) const {
-  if (!prepare(x.numel() / in_, then_gelu)) return {};
+  const Plan& plan = plan_for(x.numel() / in_, then_gelu);
+  if (!plan.fast) return {};
   auto rows = x.reshape({-1, in_}).contiguous();
   auto y = torch::empty({rows.size(0), out_}, rows.options());
-  multiply(rows.data_ptr<float>(), rows.size(0), y.data_ptr<float>(), then_gelu);
+  run(plan, rows.data_ptr<float>(), rows.size(0), y.data_ptr<float>());
   auto shape = x.sizes().vec();
   shape.back() = out_;
   return y.view(shape);
@@ -62,6 +63,10 @@ class OneThreadScope {
 void PackedLinear::multiply(const float* x, int64_t rows, float* y, bool then_gelu) const {
   const Plan& plan = plan_for(rows, then_gelu);
   TORCH_CHECK(plan.fast, "packed linear: no fast product for ", rows, " rows (call prepare first)");
+  run(plan, x, rows, y);
+}
+
+void PackedLinear::run(const Plan& plan, const float* x, int64_t rows, float* y) const {
   // Each thread binds a plan's arguments once and then only points them at
   // this call's rows: making the memory objects, their map and a stream on
   // every call cost 4 us, more than the product of one row.

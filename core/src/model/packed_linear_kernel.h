@@ -63,6 +63,8 @@ class PackedLinear {
   static constexpr size_t kThreadsKept = 16;
 
   std::shared_ptr<Arguments> arguments_for(const Plan& plan) const;
+  // The product of a fast plan (forward and multiply look the plan up once).
+  void run(const Plan& plan, const float* x, int64_t rows, float* y) const;
   const Plan& plan_for(int64_t rows, bool then_gelu) const;
 
   torch::Tensor weight_, bias_;

@@ -130,12 +130,19 @@ torch::Tensor TensorParallelStack::forward(const torch::Tensor& x, const torch::
   const int64_t B = x.size(0), L = x.size(1), rows = B * L, d = width_, F = ff_;
   const int threads = omp_in_parallel() ? 1 : std::max(1, at::get_num_threads());
   if (threads > kHalves && rows > kRowsForTwoThreadsOnly) return {};
-  // Every primitive is made here, before the threads start, so that the team only runs them.
-  for (const Block& block : blocks_)
-    for (const auto& half : block.halves)
-      if (!half.qkv->prepare(rows, false) || !half.out->prepare(rows, false) || !half.ff1->prepare(rows, true) ||
-          !half.ff2->prepare(rows, false))
-        return {};
+  // Every primitive is made here, before the threads start, so that the team
+  // only runs them; once per row count, not at every step.
+  {
+    std::lock_guard<std::mutex> lock(prepared_mutex_);
+    if (!prepared_rows_.count(rows)) {
+      for (const Block& block : blocks_)
+        for (const auto& half : block.halves)
+          if (!half.qkv->prepare(rows, false) || !half.out->prepare(rows, false) || !half.ff1->prepare(rows, true) ||
+              !half.ff2->prepare(rows, false))
+            return {};
+      prepared_rows_.insert(rows);
+    }
+  }
   const auto input = x.contiguous();
   torch::Tensor valid;
   if (key_valid.defined()) {

@@ -14,6 +14,8 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
+#include <set>
 #include <vector>
 
 #include <torch/torch.h>
@@ -46,6 +48,8 @@ class TensorParallelStack {
   std::vector<Block> blocks_;
   torch::Tensor final_gamma_, final_beta_;
   double final_eps_ = 1e-5;
+  mutable std::mutex prepared_mutex_;
+  mutable std::set<int64_t> prepared_rows_;  // row counts whose primitives are all made and fast
 };
 
 }  // namespace umf

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -301,20 +302,39 @@ float clearing_distance(int frames, const std::function<float(int, float)>& dept
   return std::numeric_limits<float>::infinity();
 }
 
-// One item a thread is enough: the threads are the pool's, already started
-// (with new threads, three people took 2.2 ms on two threads, one pair
-// each, against 0.9 ms on one).
-constexpr int kLeastItemsPerThread = 1;
-
-void run_striped(int count, int workers, const std::function<void(int)>& fn) {
-  umf::run_striped(count, workers, kLeastItemsPerThread, [&](int i, int) { fn(i); });
+// Items run on the pool's threads, each thread taking the next item: the
+// items (pairs, directions, frames) differ in cost by far more than the
+// threads' share of them would even out.
+void run_claimed(int count, int workers, const std::function<void(int)>& fn) {
+  umf::run_claimed(count, workers, [&](int i, int) { fn(i); });
 }
 
-// run_striped for a search: each thread keeps its own bound (all starting at
-// `bound`), so that the least value found is the same on any number of threads.
-void run_striped_with_bound(int count, int workers, float bound, const std::function<void(int, float&)>& fn) {
-  std::vector<float> bounds(static_cast<size_t>(std::max(1, workers)), bound);
-  umf::run_striped(count, workers, kLeastItemsPerThread, [&](int i, int worker) { fn(i, bounds[static_cast<size_t>(worker)]); });
+// Frames of one pair a thread takes at a time when contacts are measured.
+constexpr int kFramesPerItem = 16;
+
+// The least of the moves found so far by searches running at once: each
+// search gives up past it. A search that gives up would not have been the
+// shortest, and one that does not is exact, so the shortest, and the lowest
+// direction among equals, is the same on any number of threads as when the
+// searches ran one after another.
+class SharedBound {
+ public:
+  explicit SharedBound(float value) : value_(value) {}
+  float get() const { return value_.load(std::memory_order_relaxed); }
+  void lower_to(float value) {
+    float current = value_.load(std::memory_order_relaxed);
+    while (value < current && !value_.compare_exchange_weak(current, value, std::memory_order_relaxed)) {
+    }
+  }
+
+ private:
+  std::atomic<float> value_;
+};
+
+// The lowest index of the least of `values` from `begin` on, and that value.
+std::pair<size_t, float> least_from(const std::vector<float>& values, size_t begin) {
+  const auto least = std::min_element(values.begin() + static_cast<std::ptrdiff_t>(begin), values.end());
+  return {static_cast<size_t>(least - values.begin()), *least};
 }
 
 }  // namespace
@@ -355,29 +375,39 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
   auto pair_of = [&](int a, int b) {
     return Pair{a, b, b >= 2 ? std::max(o.clearance_m, o.later_agent_clearance_m) : o.clearance_m};
   };
-  // The deepest contact of pair (a, b) at frame t, with b moved by `extra` beyond its shift.
-  auto contact_at = [&](const Pair& pair, int t, glm::vec2 extra) {
+  // How far the reaches of pair (a, b) come into the clearance at frame t,
+  // with b moved by `extra` beyond its shift. No capsule comes deeper: a
+  // capsule point is within reach - 0.12 m of its pelvis, and no radius
+  // passes 0.11 m, so every contact is 2 cm or more shallower.
+  auto reach_depth = [&](const Pair& pair, int t, glm::vec2 extra) {
     const int a = pair.a, b = pair.b;
     const glm::vec3& pa = scene.agents[a].joints.frames[t][0];
     const glm::vec3& pb = scene.agents[b].joints.frames[t][0];
-    const glm::vec2 sb = shift[b][t] + extra;
-    const glm::vec2 apart = glm::vec2(pb.x, pb.z) + sb - glm::vec2(pa.x, pa.z) - shift[a][t];
-    // Too far apart for any trunk capsules to come within the clearance: the
-    // gap is how far b may move before they might, as the highest bound of
-    // deepest_contact is (searches skip the frame until then).
-    const float gap = glm::length(apart) - (reach[a][t] + reach[b][t] + pair.clearance);
-    if (gap > 0.0f) {
+    const glm::vec2 apart = glm::vec2(pb.x, pb.z) + shift[b][t] + extra - glm::vec2(pa.x, pa.z) - shift[a][t];
+    return (reach[a][t] + reach[b][t] + pair.clearance) - glm::length(apart);
+  };
+  // The deepest contact of pair (a, b) at frame t, with b moved by `extra` beyond its shift.
+  auto contact_at = [&](const Pair& pair, int t, glm::vec2 extra) {
+    // Too far apart for any trunk capsules to come within the clearance: how
+    // far the reaches are from it is how far b may move before they might, as
+    // the highest bound of deepest_contact is (searches skip the frame until then).
+    const float reaches = reach_depth(pair, t, extra);
+    if (reaches < 0.0f) {
       Contact far;
-      far.depth = -gap;
+      far.depth = reaches;
       return far;
     }
-    return deepest_contact(segments[a][t], shift[a][t], segments[b][t], sb, pair.clearance);
+    return deepest_contact(segments[pair.a][t], shift[pair.a][t], segments[pair.b][t], shift[pair.b][t] + extra,
+                           pair.clearance);
   };
   auto deepest_overlap = [&](const std::vector<Pair>& pairs) {
     std::vector<float> worst(pairs.size(), 0.0f);
-    run_striped(static_cast<int>(pairs.size()), workers, [&](int index) {
+    run_claimed(static_cast<int>(pairs.size()), workers, [&](int index) {
+      const Pair& pair = pairs[index];
       for (int t = 0; t < T; ++t)
-        worst[index] = std::max(worst[index], contact_at(pairs[index], t, glm::vec2(0.0f)).depth - pairs[index].clearance);
+        // Only where the reaches come deeper than the worst overlap so far can a contact.
+        if (reach_depth(pair, t, glm::vec2(0.0f)) - pair.clearance > worst[index])
+          worst[index] = std::max(worst[index], contact_at(pair, t, glm::vec2(0.0f)).depth - pair.clearance);
     });
     return static_cast<double>(*std::max_element(worst.begin(), worst.end()));
   };
@@ -440,7 +470,7 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
       if (unmoved)
         for (size_t i = 0; i < standing.size(); ++i) standing[i] = deepest[2 * i];
       else
-        run_striped(static_cast<int>(standing.size()), workers, [&](int i) { standing[i] = depth_at(2 * i, glm::vec2(0.0f)); });
+        run_claimed(static_cast<int>(standing.size()), workers, [&](int i) { standing[i] = depth_at(2 * i, glm::vec2(0.0f)); });
       auto whole_clip_distance = [&](const glm::vec2& direction, float farthest) {
         return clearing_distance(
             (T + 1) / 2, [&](int i, float r) { return r == 0.0f ? standing[i] : depth_at(2 * i, r * direction); },
@@ -450,32 +480,47 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
       // (walking side by side stays side by side) unless another direction
       // needs less than kOwnDirectionShare of its move.
       const float share = candidates.size() > kStepDirections / 2 ? kOwnDirectionShare : 1.0f;
-      std::vector<float> distances(candidates.size(), std::numeric_limits<float>::infinity());
-      distances[0] = whole_clip_distance(candidates[0], 3.0f);
+      const float inf = std::numeric_limits<float>::infinity();
       // No offset clears with less than the deepest contact: when the first
       // candidate needs little more, no other can beat it. (Only an unmoved
       // mover's depths are those of the place the search starts from.)
       float least_possible = 0.0f;
       if (unmoved)
         for (int t = 0; t < T; t += 2) least_possible = std::max(least_possible, depth[t]);
-      const int others = share * distances[0] > least_possible ? static_cast<int>(candidates.size()) - 1 : 0;
-      // Each thread gives up on a direction once it is longer than its best so far.
-      run_striped_with_bound(others, workers, share * distances[0], [&](int k, float& best) {
-        distances[static_cast<size_t>(k + 1)] = whole_clip_distance(candidates[static_cast<size_t>(k + 1)], best);
-        best = std::min(best, distances[static_cast<size_t>(k + 1)]);
-      });
-      size_t k = static_cast<size_t>(std::min_element(distances.begin() + 1, distances.end()) - distances.begin());
-      glm::vec2 direction = candidates[k];
-      float distance = distances[k];
-      if (step_of[k] >= 0 && distance < share * distances[0])
-        for (int side : {-1, 1}) {
-          const glm::vec2 beside = step_direction((step_of[k] + side + kStepDirections) % kStepDirections);
-          const float d = whole_clip_distance(beside, distance);
-          if (d < distance) {
-            distance = d;
-            direction = beside;
-          }
+      // The first candidate and the others are searched at once; the others
+      // give up past share times the first one's move, once it is known, or
+      // past the shortest of theirs so far.
+      std::vector<float> distances(candidates.size(), inf);
+      SharedBound others_bound(inf);
+      std::atomic<bool> others_lose{false};
+      run_claimed(static_cast<int>(candidates.size()), workers, [&](int k) {
+        if (k == 0) {
+          distances[0] = whole_clip_distance(candidates[0], 3.0f);
+          if (!(share * distances[0] > least_possible)) others_lose = true;
+          others_bound.lower_to(share * distances[0]);
+          return;
         }
+        if (others_lose) return;
+        distances[k] = whole_clip_distance(candidates[k], others_bound.get());
+        others_bound.lower_to(distances[k]);
+      });
+      if (others_lose) std::fill(distances.begin() + 1, distances.end(), inf);
+      const auto least = least_from(distances, 1);
+      const size_t k = least.first;
+      float distance = least.second;
+      glm::vec2 direction = candidates[k];
+      if (step_of[k] >= 0 && distance < share * distances[0]) {
+        // The two beside it, at once, each giving up past the best move so far.
+        std::array<glm::vec2, 2> beside;
+        std::array<float, 2> beside_distance;
+        for (int i = 0; i < 2; ++i) beside[i] = step_direction((step_of[k] + 2 * i - 1 + kStepDirections) % kStepDirections);
+        run_claimed(2, workers, [&](int i) { beside_distance[i] = whole_clip_distance(beside[i], distance); });
+        for (int i = 0; i < 2; ++i)
+          if (beside_distance[i] < distance) {
+            distance = beside_distance[i];
+            direction = beside[i];
+          }
+      }
       if (!(distance < share * distances[0]) && std::isfinite(distances[0])) {
         distance = distances[0];
         direction = candidates[0];
@@ -506,8 +551,10 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         first = end;
       }
       std::vector<glm::vec2> step(static_cast<size_t>(T), glm::vec2(0.0f));
-      run_striped(static_cast<int>(stretches.size()), workers, [&](int index) {
-        const auto [first, end] = stretches[static_cast<size_t>(index)];
+      // One stretch after another, each searched on all the threads: most
+      // calls have one or two stretches, of very unequal lengths.
+      for (const auto& stretch : stretches) {
+        const int first = stretch.first, end = stretch.second;
         // Directions are compared on a few of the stretch's frames: its
         // deepest and up to kSampledFrames spread over it.
         std::vector<int> sampled;
@@ -540,33 +587,46 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         glm::vec2 own(0.0f);
         if (glm::length(pushed) >= 0.1f * total_depth) own = glm::normalize(pushed);
         else if (glm::length(normal[first]) > 1e-6f) own = glm::normalize(glm::vec2(-normal[first].y, normal[first].x));
-        float best = std::numeric_limits<float>::infinity();
-        glm::vec2 best_direction(0.0f);
-        if (own != glm::vec2(0.0f)) {
-          best = longest_move(own, 3.0f);
-          best_direction = own;
-        }
         // No direction clears a frame with less than its depth (a move of r
         // changes a gap by at most r): when the own one needs little more,
         // no other can beat it and the search is skipped.
         float least_possible = 0.0f;
         for (int t : sampled) least_possible = std::max(least_possible, depth[t]);
-        float other_bound = kOwnDirectionShare * best;
-        for (int k = 0; k < kStepDirections && other_bound > least_possible; ++k) {
-          const float longest = longest_move(step_direction(k), other_bound);
-          if (longest < other_bound) {
-            best = other_bound = longest;
-            best_direction = step_direction(k);
+        // The own direction (longest[0]) and the step directions (1 on) are
+        // searched at once; the others give up past kOwnDirectionShare of the
+        // own move, once it is known, or past the shortest of theirs so far.
+        const float inf = std::numeric_limits<float>::infinity();
+        std::vector<float> longest(kStepDirections + 1, inf);
+        SharedBound other_bound(inf);
+        std::atomic<bool> others_lose{false};
+        run_claimed(kStepDirections + 1, workers, [&](int k) {
+          if (k == 0) {
+            if (own != glm::vec2(0.0f)) longest[0] = longest_move(own, 3.0f);
+            if (!(kOwnDirectionShare * longest[0] > least_possible)) others_lose = true;
+            other_bound.lower_to(kOwnDirectionShare * longest[0]);
+            return;
           }
+          const float bound = other_bound.get();
+          if (others_lose || !(bound > least_possible)) return;
+          longest[k] = longest_move(step_direction(k - 1), bound);
+          other_bound.lower_to(longest[k]);
+        });
+        float best = longest[0];
+        glm::vec2 best_direction = own;
+        const auto other = least_from(longest, 1);
+        if (!others_lose && other.second < kOwnDirectionShare * longest[0]) {
+          best = other.second;
+          best_direction = step_direction(static_cast<int>(other.first) - 1);
         }
-        for (int t = first; t < end; ++t) {
+        run_claimed(end - first, workers, [&](int i) {
+          const int t = first + i;
           const float distance = std::isfinite(best) ? clearing_distance(1, [&](int, float r) { return at(t, r, best_direction); })
                                                      : std::numeric_limits<float>::infinity();
           // Nothing clears within reach: push out along the contacts' directions.
           if (std::isfinite(distance)) step[t] = distance * best_direction;
           else if (glm::length(normal[t]) > 1e-6f) step[t] = depth[t] * glm::normalize(normal[t]);
-        }
-      });
+        });
+      }
       const auto smooth = smoothed(widened(step, static_cast<int>(std::ceil(2.0f * sigma_frames))), sigma_frames);
       // The first two share each move; a later mover takes all of it.
       const float own_share = mover == 1 ? 0.5f : 1.0f;
@@ -579,8 +639,11 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
     std::vector<std::vector<Contact>> contacts(pairs.size(), std::vector<Contact>(static_cast<size_t>(T)));
     for (int iteration = 0; iteration <= o.max_iterations; ++iteration) {
       // Each pair's contacts over all frames, for the current shifts, on several threads.
-      run_striped(static_cast<int>(pairs.size()), workers, [&](int index) {
-        for (int t = 0; t < T; ++t) contacts[index][t] = contact_at(pairs[index], t, glm::vec2(0.0f));
+      const int items_per_pair = (T + kFramesPerItem - 1) / kFramesPerItem;
+      run_claimed(static_cast<int>(pairs.size()) * items_per_pair, workers, [&](int item) {
+        const int index = item / items_per_pair, first = (item % items_per_pair) * kFramesPerItem;
+        for (int t = first; t < std::min(T, first + kFramesPerItem); ++t)
+          contacts[index][t] = contact_at(pairs[index], t, glm::vec2(0.0f));
       });
       std::vector<float> depth(static_cast<size_t>(T), 0.0f);
       std::vector<float> deepest(static_cast<size_t>(T), -std::numeric_limits<float>::infinity());  // depth_at(t, 0)

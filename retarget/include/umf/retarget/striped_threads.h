@@ -1,7 +1,8 @@
-// Runs independent items on a few threads, item i on thread i % workers, so
-// that what each thread does (and any result built in item order) does not
-// depend on timing. An exception thrown by an item reaches the caller once
-// every thread has stopped.
+// Runs independent items on a few threads: striped, item i on thread
+// i % workers, so that what each thread does does not depend on timing, or
+// claimed, each thread taking the next item nobody has, for items of unequal
+// cost. An exception thrown by an item reaches the caller once every thread
+// has stopped.
 #pragma once
 
 #include <functional>
@@ -16,5 +17,11 @@ namespace umf {
 // model's last product, would contend with them. Inside a parallel region
 // it runs on the calling thread alone.
 void run_striped(int count, int workers, int least_per_thread, const std::function<void(int, int)>& fn);
+
+// Calls fn(i, worker) for i in [0, count) on up to `workers` threads, as
+// run_striped does, but each thread takes the lowest item not yet taken:
+// items start in increasing order, and which thread runs which depends on
+// timing, so fn must write only to its item's own results.
+void run_claimed(int count, int workers, const std::function<void(int, int)>& fn);
 
 }  // namespace umf

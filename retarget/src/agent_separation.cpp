@@ -174,21 +174,31 @@ struct Contact {
   glm::vec2 push{0.0f};  // horizontal unit direction from a to b, zero when undetermined
 };
 
+// b relative to a, each shifted horizontally.
+glm::vec3 relative_offset(glm::vec2 shift_a, glm::vec2 shift_b) {
+  return glm::vec3(shift_b.x - shift_a.x, 0.0f, shift_b.y - shift_a.y);
+}
+
+// The depth of deepest_contact alone.
+float contact_depth(const TrunkSegments& a, glm::vec2 shift_a, const TrunkSegments& b, glm::vec2 shift_b,
+                    float clearance) {
+  const DeepestPair deepest = deepest_pair(a, b, relative_offset(shift_a, shift_b), clearance, true);
+  // Bone pairs whose bounding spheres are apart by more than the clearance
+  // cannot be the deepest contact of two touching bodies; the highest bound
+  // is then what clearing_distance needs: no contact before b moves that far.
+  return deepest.highest_bound < 0.0f ? deepest.highest_bound : deepest.depth;
+}
+
 // The deepest trunk contact between poses a and b, each shifted
 // horizontally, among the bone pairs whose bounding spheres come within the
 // clearance; when none do, the highest bound (below 0), by which b can move
 // before any pair might.
 Contact deepest_contact(const TrunkSegments& a, glm::vec2 shift_a, const TrunkSegments& b, glm::vec2 shift_b,
                         float clearance) {
-  const glm::vec3 offset(shift_b.x - shift_a.x, 0.0f, shift_b.y - shift_a.y);  // b relative to a
+  const glm::vec3 offset = relative_offset(shift_a, shift_b);
   const DeepestPair deepest = deepest_pair(a, b, offset, clearance, true);
   Contact best;
-  // Bone pairs whose bounding spheres are apart by more than the clearance
-  // cannot be the deepest contact of two touching bodies; the highest bound
-  // is then what clearing_distance needs: no contact before b moves that far.
-  best.depth = deepest.highest_bound;
-  if (deepest.highest_bound < 0.0f) return best;
-  best.depth = deepest.depth;
+  best.depth = deepest.highest_bound < 0.0f ? deepest.highest_bound : deepest.depth;
   if (best.depth <= 0.0f) return best;
   const size_t i = static_cast<size_t>(deepest.pair) / kBones, j = static_cast<size_t>(deepest.pair) % kBones;
   const auto c = closest_points(a.start[i], a.end[i], b.start[j] + offset, b.end[j] + offset);
@@ -266,42 +276,6 @@ glm::vec2 step_direction(int k) {
   return glm::vec2(std::cos(angle), std::sin(angle));
 }
 
-// How far along a direction a person must move before `depth(t, r)` (how
-// deep they come into anyone's clearance at frame t after moving r) is no
-// longer positive at any of `frames` frames; infinity past `farthest` (3 m at
-// most). A move of r changes every gap by at most r: a frame in contact by d
-// stays in contact for the next d, a frame clear by g stays clear for the
-// next g. So the move jumps past every contact known, and a frame is looked
-// at again only once a move could have changed its answer.
-float clearing_distance(int frames, const std::function<float(int, float)>& depth, float farthest = 3.0f) {
-  constexpr float kMargin = 0.002f;
-  farthest = std::min(farthest, 3.0f);
-  std::vector<float> clear_until(static_cast<size_t>(frames), -1.0f), blocked_until(static_cast<size_t>(frames), 0.0f);
-  float r = 0.0f;
-  for (int round = 0; round < 64 && r <= farthest; ++round) {
-    float next = r;
-    bool clear = true;
-    for (int t = 0; t < frames; ++t) {
-      if (r <= clear_until[t]) continue;
-      if (r >= blocked_until[t]) {
-        const float d = depth(t, r);
-        if (d <= 0.0f) {
-          clear_until[t] = r - d;
-          continue;
-        }
-        blocked_until[t] = r + d;
-      }
-      clear = false;
-      next = std::max(next, blocked_until[t]);
-      // The next move would already go past `farthest`: the other frames cannot change that.
-      if (next + kMargin > farthest) return std::numeric_limits<float>::infinity();
-    }
-    if (clear) return r;
-    r = next + kMargin;
-  }
-  return std::numeric_limits<float>::infinity();
-}
-
 // Items run on the pool's threads, each thread taking the next item: the
 // items (pairs, directions, frames) differ in cost by far more than the
 // threads' share of them would even out.
@@ -311,6 +285,8 @@ void run_claimed(int count, int workers, const std::function<void(int)>& fn) {
 
 // Frames of one pair a thread takes at a time when contacts are measured.
 constexpr int kFramesPerItem = 16;
+// Blocks per thread a round of a search over many frames is cut into.
+constexpr int kBlocksPerWorker = 4;
 
 // The least of the moves found so far by searches running at once: each
 // search gives up past it. A search that gives up would not have been the
@@ -335,6 +311,54 @@ class SharedBound {
 std::pair<size_t, float> least_from(const std::vector<float>& values, size_t begin) {
   const auto least = std::min_element(values.begin() + static_cast<std::ptrdiff_t>(begin), values.end());
   return {static_cast<size_t>(least - values.begin()), *least};
+}
+
+// How far along a direction a person must move before `depth(t, r)` (how
+// deep they come into anyone's clearance at frame t after moving r) is no
+// longer positive at any of `frames` frames; infinity past `farthest` (3 m at
+// most). A move of r changes every gap by at most r: a frame in contact by d
+// stays in contact for the next d, a frame clear by g stays clear for the
+// next g. So the move jumps past every contact known, and a frame is looked
+// at again only once a move could have changed its answer.
+float clearing_distance(int frames, const std::function<float(int, float)>& depth, float farthest = 3.0f,
+                        int workers = 1) {
+  constexpr float kMargin = 0.002f;
+  farthest = std::min(farthest, 3.0f);
+  std::vector<float> clear_until(static_cast<size_t>(frames), -1.0f), blocked_until(static_cast<size_t>(frames), 0.0f);
+  // The frames of a round are independent: on several workers they are
+  // looked at in blocks, each taken by the next free thread.
+  const int blocks = workers > 1 ? std::min(frames, kBlocksPerWorker * workers) : 1;
+  std::vector<float> block_next(static_cast<size_t>(blocks));
+  std::vector<char> block_clear(static_cast<size_t>(blocks));
+  std::atomic<bool> too_far{false};
+  float r = 0.0f;
+  for (int round = 0; round < 64 && r <= farthest; ++round) {
+    run_claimed(blocks, workers, [&](int block) {
+      float next = r;
+      bool clear = true;
+      for (int t = block * frames / blocks; t < (block + 1) * frames / blocks && !too_far; ++t) {
+        if (r <= clear_until[t]) continue;
+        if (r >= blocked_until[t]) {
+          const float d = depth(t, r);
+          if (d <= 0.0f) {
+            clear_until[t] = r - d;
+            continue;
+          }
+          blocked_until[t] = r + d;
+        }
+        clear = false;
+        next = std::max(next, blocked_until[t]);
+        // The next move would already go past `farthest`: the other frames cannot change that.
+        if (next + kMargin > farthest) too_far = true;
+      }
+      block_next[block] = next;
+      block_clear[block] = clear;
+    });
+    if (too_far) return std::numeric_limits<float>::infinity();
+    if (std::all_of(block_clear.begin(), block_clear.end(), [](char c) { return c != 0; })) return r;
+    r = *std::max_element(block_next.begin(), block_next.end()) + kMargin;
+  }
+  return std::numeric_limits<float>::infinity();
 }
 
 }  // namespace
@@ -400,14 +424,16 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
     return deepest_contact(segments[pair.a][t], shift[pair.a][t], segments[pair.b][t], shift[pair.b][t] + extra,
                            pair.clearance);
   };
+  const int items_per_pair = (T + kFramesPerItem - 1) / kFramesPerItem;
   auto deepest_overlap = [&](const std::vector<Pair>& pairs) {
-    std::vector<float> worst(pairs.size(), 0.0f);
-    run_claimed(static_cast<int>(pairs.size()), workers, [&](int index) {
-      const Pair& pair = pairs[index];
-      for (int t = 0; t < T; ++t)
+    std::vector<float> worst(pairs.size() * static_cast<size_t>(items_per_pair), 0.0f);
+    run_claimed(static_cast<int>(worst.size()), workers, [&](int item) {
+      const Pair& pair = pairs[static_cast<size_t>(item / items_per_pair)];
+      const int first = (item % items_per_pair) * kFramesPerItem;
+      for (int t = first; t < std::min(T, first + kFramesPerItem); ++t)
         // Only where the reaches come deeper than the worst overlap so far can a contact.
-        if (reach_depth(pair, t, glm::vec2(0.0f)) - pair.clearance > worst[index])
-          worst[index] = std::max(worst[index], contact_at(pair, t, glm::vec2(0.0f)).depth - pair.clearance);
+        if (reach_depth(pair, t, glm::vec2(0.0f)) - pair.clearance > worst[item])
+          worst[item] = std::max(worst[item], contact_at(pair, t, glm::vec2(0.0f)).depth - pair.clearance);
     });
     return static_cast<double>(*std::max_element(worst.begin(), worst.end()));
   };
@@ -428,9 +454,25 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
     std::vector<Pair> pairs;
     for (int a = 0; a < mover; ++a) pairs.push_back(pair_of(a, mover));
     // How deep the mover, moved by `extra`, comes into anyone's clearance at frame t.
+    // No pair comes deeper than its reaches: the pairs' reaches are measured
+    // first, and only the pairs whose reaches pass the deepest found so far
+    // are measured further, deepest reaches first.
     auto depth_at = [&](int t, glm::vec2 extra) {
       float depth = -std::numeric_limits<float>::infinity();
-      for (const Pair& pair : pairs) depth = std::max(depth, contact_at(pair, t, extra).depth);
+      thread_local std::vector<std::pair<float, int>> reaching;  // reaches at or past the clearance, pair
+      reaching.clear();
+      for (size_t index = 0; index < pairs.size(); ++index) {
+        const float reaches = reach_depth(pairs[index], t, extra);
+        if (reaches < 0.0f) depth = std::max(depth, reaches);  // what contact_at gives
+        else reaching.emplace_back(reaches, static_cast<int>(index));
+      }
+      std::sort(reaching.begin(), reaching.end(), std::greater<>());
+      for (const auto& [reaches, index] : reaching) {
+        if (reaches <= depth) break;
+        const Pair& pair = pairs[static_cast<size_t>(index)];
+        depth = std::max(depth, contact_depth(segments[pair.a][t], shift[pair.a][t], segments[pair.b][t],
+                                              shift[pair.b][t] + extra, pair.clearance));
+      }
       return depth;
     };
     // Moves the mover by one offset for the whole clip, the shortest over the
@@ -471,10 +513,11 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         for (size_t i = 0; i < standing.size(); ++i) standing[i] = deepest[2 * i];
       else
         run_claimed(static_cast<int>(standing.size()), workers, [&](int i) { standing[i] = depth_at(2 * i, glm::vec2(0.0f)); });
+      // Inside a parallel region (one direction a thread) the frames run on that thread alone.
       auto whole_clip_distance = [&](const glm::vec2& direction, float farthest) {
         return clearing_distance(
             (T + 1) / 2, [&](int i, float r) { return r == 0.0f ? standing[i] : depth_at(2 * i, r * direction); },
-            farthest);
+            farthest, workers);
       };
       // As for a stretch, the first candidate keeps how the people stood
       // (walking side by side stays side by side) unless another direction
@@ -487,24 +530,19 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
       float least_possible = 0.0f;
       if (unmoved)
         for (int t = 0; t < T; t += 2) least_possible = std::max(least_possible, depth[t]);
-      // The first candidate and the others are searched at once; the others
-      // give up past share times the first one's move, once it is known, or
-      // past the shortest of theirs so far.
+      // The first candidate's frames on all threads, then the others a
+      // thread each, giving up past share times the first one's move or past
+      // the shortest of theirs so far.
       std::vector<float> distances(candidates.size(), inf);
-      SharedBound others_bound(inf);
-      std::atomic<bool> others_lose{false};
-      run_claimed(static_cast<int>(candidates.size()), workers, [&](int k) {
-        if (k == 0) {
-          distances[0] = whole_clip_distance(candidates[0], 3.0f);
-          if (!(share * distances[0] > least_possible)) others_lose = true;
-          others_bound.lower_to(share * distances[0]);
-          return;
-        }
-        if (others_lose) return;
-        distances[k] = whole_clip_distance(candidates[k], others_bound.get());
-        others_bound.lower_to(distances[k]);
-      });
-      if (others_lose) std::fill(distances.begin() + 1, distances.end(), inf);
+      distances[0] = whole_clip_distance(candidates[0], 3.0f);
+      if (share * distances[0] > least_possible) {
+        SharedBound others_bound(share * distances[0]);
+        run_claimed(static_cast<int>(candidates.size()) - 1, workers, [&](int i) {
+          const size_t k = static_cast<size_t>(i) + 1;
+          distances[k] = whole_clip_distance(candidates[k], others_bound.get());
+          others_bound.lower_to(distances[k]);
+        });
+      }
       const auto least = least_from(distances, 1);
       const size_t k = least.first;
       float distance = least.second;
@@ -573,6 +611,14 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
             longest = std::max(longest, clearing_distance(1, [&](int, float r) { return at(sampled[i], r, direction); }, farthest));
           return longest;
         };
+        // The same, with 3 m for `farthest`, a frame a thread.
+        auto longest_move_on_threads = [&](const glm::vec2& direction) {
+          std::vector<float> each(sampled.size());
+          run_claimed(static_cast<int>(sampled.size()), workers, [&](int i) {
+            each[i] = clearing_distance(1, [&](int, float r) { return at(sampled[i], r, direction); });
+          });
+          return *std::max_element(each.begin(), each.end());
+        };
         // The contacts' own direction keeps how the people stood (side by
         // side stays side by side): away from each other, or, head-on, where
         // the pushes cancel, perpendicular to the first. Another direction
@@ -592,25 +638,22 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         // no other can beat it and the search is skipped.
         float least_possible = 0.0f;
         for (int t : sampled) least_possible = std::max(least_possible, depth[t]);
-        // The own direction (longest[0]) and the step directions (1 on) are
-        // searched at once; the others give up past kOwnDirectionShare of the
-        // own move, once it is known, or past the shortest of theirs so far.
+        // The own direction (longest[0]) first, then the step directions
+        // (1 on) a thread each, giving up past kOwnDirectionShare of the own
+        // move or past the shortest of theirs so far.
         const float inf = std::numeric_limits<float>::infinity();
         std::vector<float> longest(kStepDirections + 1, inf);
-        SharedBound other_bound(inf);
-        std::atomic<bool> others_lose{false};
-        run_claimed(kStepDirections + 1, workers, [&](int k) {
-          if (k == 0) {
-            if (own != glm::vec2(0.0f)) longest[0] = longest_move(own, 3.0f);
-            if (!(kOwnDirectionShare * longest[0] > least_possible)) others_lose = true;
-            other_bound.lower_to(kOwnDirectionShare * longest[0]);
-            return;
-          }
-          const float bound = other_bound.get();
-          if (others_lose || !(bound > least_possible)) return;
-          longest[k] = longest_move(step_direction(k - 1), bound);
-          other_bound.lower_to(longest[k]);
-        });
+        if (own != glm::vec2(0.0f)) longest[0] = longest_move_on_threads(own);
+        const bool others_lose = !(kOwnDirectionShare * longest[0] > least_possible);
+        if (!others_lose) {
+          SharedBound other_bound(kOwnDirectionShare * longest[0]);
+          run_claimed(kStepDirections, workers, [&](int i) {
+            const float bound = other_bound.get();
+            if (!(bound > least_possible)) return;
+            longest[i + 1] = longest_move(step_direction(i), bound);
+            other_bound.lower_to(longest[i + 1]);
+          });
+        }
         float best = longest[0];
         glm::vec2 best_direction = own;
         const auto other = least_from(longest, 1);
@@ -639,7 +682,6 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
     std::vector<std::vector<Contact>> contacts(pairs.size(), std::vector<Contact>(static_cast<size_t>(T)));
     for (int iteration = 0; iteration <= o.max_iterations; ++iteration) {
       // Each pair's contacts over all frames, for the current shifts, on several threads.
-      const int items_per_pair = (T + kFramesPerItem - 1) / kFramesPerItem;
       run_claimed(static_cast<int>(pairs.size()) * items_per_pair, workers, [&](int item) {
         const int index = item / items_per_pair, first = (item % items_per_pair) * kFramesPerItem;
         for (int t = first; t < std::min(T, first + kFramesPerItem); ++t)

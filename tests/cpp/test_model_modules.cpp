@@ -3,6 +3,7 @@
 // steps and sampling, and small overfitting runs that show each training
 // step actually learns.
 #include <chrono>
+#include <cstring>
 #include <numeric>
 #include <thread>
 
@@ -16,6 +17,7 @@
 #include "umf/model/packed_linear.h"
 #include "umf/model/pflow.h"
 #include "umf/model/sflow.h"
+#include "umf/model/short_sequence_kernels.h"
 #include "umf/model/tensor_parallel_stack.h"
 #include "umf/model/text_encoder.h"
 #include "umf/retarget/skeleton.h"
@@ -607,6 +609,37 @@ TEST_F(PackedLinearTest, GenerationKernelsFollowLibtorchsTransformer) {
     }
   }
   torch::set_num_threads(1);
+}
+
+// Attention in sixteen lanes (AVX-512) gives the same bits as in eight, so
+// that a generated file does not depend on the CPU's vector width: for a
+// scene's 19 tokens, the context adapter's 144 and the VAE's 66 and 200, with
+// masked keys, a query whose keys are all masked (NaN in both), and head
+// widths of 16, 32 and 64.
+TEST(ShortSequenceKernels, AttentionInSixteenLanesIsTheSameBitsAsInEight) {
+  if (!attention_has_wide_lanes()) GTEST_SKIP() << "this CPU has no AVX-512";
+  torch::manual_seed(7);
+  struct Shape {
+    int64_t B, L, H, dh;
+  };
+  for (const Shape& shape : std::vector<Shape>{{2, 19, 2, 64}, {1, 144, 2, 32}, {3, 66, 4, 64}, {2, 200, 4, 16}, {2, 9, 1, 16}}) {
+    const auto [B, L, H, dh] = shape;
+    const auto qkv = torch::randn({B * L, 3 * H * dh}) * 3.0;
+    auto valid = torch::ones({B, L}, torch::kBool);
+    valid[0].slice(0, L / 3).fill_(false);
+    if (B > 1) valid[1].fill_(false);  // every key masked: NaN, in both widths
+    for (bool masked : {false, true}) {
+      auto wide = torch::empty({B * L, H * dh}), eight = torch::empty({B * L, H * dh});
+      const bool* keys = masked ? valid.data_ptr<bool>() : nullptr;
+      attend_short_sequences(qkv.data_ptr<float>(), keys, B, L, H, dh, wide.data_ptr<float>(), true);
+      attend_short_sequences(qkv.data_ptr<float>(), keys, B, L, H, dh, eight.data_ptr<float>(), false);
+      const std::string what = std::to_string(B) + " x " + std::to_string(L) + ", " + std::to_string(H) + " heads of " +
+                               std::to_string(dh) + (masked ? ", masked" : "");
+      EXPECT_EQ(std::memcmp(wide.data_ptr<float>(), eight.data_ptr<float>(), wide.numel() * sizeof(float)), 0) << what;
+      if (masked && B > 1) EXPECT_TRUE(torch::isnan(wide[L]).all().item<bool>()) << what;
+      if (!masked) EXPECT_FALSE(torch::isnan(wide).any().item<bool>()) << what;
+    }
+  }
 }
 
 // A pre-norm stack split between two threads (tensor_parallel_stack.h) gives

@@ -437,7 +437,7 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
     });
     return static_cast<double>(*std::max_element(worst.begin(), worst.end()));
   };
-  {
+  if (o.measure_overlap_before) {
     std::vector<Pair> all;
     for (int a = 0; a < N; ++a)
       for (int b = a + 1; b < N; ++b) all.push_back(pair_of(a, b));

@@ -79,6 +79,16 @@ TEST(AgentSeparation, CoincidentPeopleEndApartWithTheirPosesKept) {
       glm::vec3 d1 = after.agents[k].joints.frames[t][0] - before.agents[k].joints.frames[t][0];
       EXPECT_LT(glm::length(d1 - d0), 0.01f) << k << " " << t;
     }
+  // Without the before-measure (as generation runs it): the same people, that figure left at 0.
+  Scene unmeasured = before;
+  o.measure_overlap_before = false;
+  const auto quiet = separate_agents(unmeasured, o);
+  EXPECT_EQ(quiet.overlap_before_m, 0.0);
+  EXPECT_EQ(quiet.overlap_after_m, report.overlap_after_m);
+  EXPECT_EQ(quiet.iterations, report.iterations);
+  for (size_t k = 0; k < after.agents.size(); ++k)
+    for (int t = 0; t < after.num_frames(); ++t)
+      EXPECT_EQ(unmeasured.agents[k].joints.frames[t], after.agents[k].joints.frames[t]) << k << " " << t;
 }
 
 TEST(AgentSeparation, PeopleWhoAreApartOrTouchOnlyWithHandsAreUntouched) {

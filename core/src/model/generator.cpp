@@ -208,7 +208,11 @@ class ModelGenerator : public Generator {
       if (q.solve_skeleton) solve_onto_skeleton(agent);
     };
     run_striped(static_cast<int>(N), torch::get_num_threads(), 1, [&](int a, int) { convert(a); });
-    if (q.keep_apart) separate_agents(scene);
+    if (q.keep_apart) {
+      SeparationOptions separation;
+      separation.measure_overlap_before = false;  // the report is not kept
+      separate_agents(scene, separation);
+    }
     return scene;
   }
 

@@ -42,10 +42,13 @@ struct SeparationOptions {
   // Threads that look for the pairs' contacts (0: one per core). The result
   // is the same for any number.
   int threads = 0;
+  // Measure the report's overlap_before_m (left 0 otherwise): as much work as
+  // a tenth of keeping ten people apart, for a figure only reports read.
+  bool measure_overlap_before = true;
 };
 
 struct SeparationReport {
-  double overlap_before_m = 0.0;  // deepest trunk/leg overlap between two people, before
+  double overlap_before_m = 0.0;  // deepest trunk/leg overlap between two people, before (if measured)
   double overlap_after_m = 0.0;   // and after
   double largest_shift_m = 0.0;   // largest horizontal shift given to any agent at any frame
   int iterations = 0;             // the most any one person needed

@@ -28,12 +28,7 @@ struct EvalCli {
 };
 
 void run_eval(EvalCli& o) {
-  {
-    std::stringstream in(o.pflow_steps);
-    char comma = 0;
-    if (!(in >> o.eval.pflow_low_steps >> comma >> o.eval.pflow_high_steps) || comma != ',')
-      throw InvalidArgument("--pflow-steps must be LOW,HIGH, got '" + o.pflow_steps + "'");
-  }
+  std::tie(o.eval.pflow_low_steps, o.eval.pflow_high_steps) = parse_step_pair("--pflow-steps", o.pflow_steps);
   o.eval.bf16 = o.precision == "bf16";
   if (o.eval.evaluator.empty()) o.eval.evaluator = default_evaluator_path();
   // Outputs are checked before the long run, so a bad path fails at once.

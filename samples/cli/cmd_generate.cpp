@@ -27,16 +27,6 @@ struct GenerateOptions {
   bool quiet = false;
 };
 
-// "45,5" -> {45, 5}
-std::pair<int, int> parse_step_pair(const std::string& text) {
-  std::stringstream in(text);
-  int low = 0, high = 0;
-  char comma = 0;
-  if (!(in >> low >> comma >> high) || comma != ',' || low < 0 || high < 1 || !in.eof())
-    throw InvalidArgument("--pflow-steps must be LOW,HIGH with LOW >= 0 and HIGH >= 1, got '" + text + "'");
-  return {low, high};
-}
-
 // Fails before any work when the output cannot be written.
 void require_writable_output(const std::string& out) {
   namespace fs = std::filesystem;
@@ -52,7 +42,7 @@ void run_generate(GenerateOptions& o) {
   if (!o.export_options.rig.empty() && !std::filesystem::is_regular_file(o.export_options.rig))
     throw DataError(o.export_options.rig, "no such rig file");
   o.export_options = checked_export_flags(o.out, o.export_options);
-  if (!o.pflow_steps.empty()) std::tie(o.params.pflow_low_steps, o.params.pflow_high_steps) = parse_step_pair(o.pflow_steps);
+  if (!o.pflow_steps.empty()) std::tie(o.params.pflow_low_steps, o.params.pflow_high_steps) = parse_step_pair("--pflow-steps", o.pflow_steps);
   o.params.bf16 = o.precision == "bf16";
   std::string model_path = o.model.empty() ? default_model_path() : o.model;
   auto generator = Generator::load(model_path);

@@ -84,6 +84,10 @@ def test_eval_errors(run_umf, tiny_model, evaluator, small_corpus, tmp_path):
                    small_corpus).returncode == 3
     assert run_umf(*base, "--evaluator", evaluator, "--sets", "triples").returncode == 2
     assert run_umf(*base, "--evaluator", evaluator, "--pflow-steps", "five").returncode == 2
+    # The same strict LOW,HIGH as `umf generate`: no spaces, signs or trailing text.
+    for steps in ["5 ,5", "45,5x", "-1,5", "5,0"]:
+        result = run_umf(*base, "--evaluator", evaluator, "--pflow-steps", steps)
+        assert result.returncode == 2 and f"--pflow-steps must be LOW,HIGH with LOW >= 0 and HIGH >= 1, got '{steps}'" in result.stderr
     # An output folder that does not exist fails before any work, and nothing is written.
     result = run_umf(*base, "--evaluator", evaluator, "--json", tmp_path / "no" / "r.json")
     assert result.returncode == 3 and "output folder" in result.stderr

@@ -431,7 +431,7 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
       const Pair& pair = pairs[static_cast<size_t>(item / items_per_pair)];
       const int first = (item % items_per_pair) * kFramesPerItem;
       for (int t = first; t < std::min(T, first + kFramesPerItem); ++t)
-        // Only where the reaches come deeper than the worst overlap so far can a contact.
+        // A contact overlaps more than the worst so far only where the pair's reaches do.
         if (reach_depth(pair, t, glm::vec2(0.0f)) - pair.clearance > worst[item])
           worst[item] = std::max(worst[item], contact_at(pair, t, glm::vec2(0.0f)).depth - pair.clearance);
     });

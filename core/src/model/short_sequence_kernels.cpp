@@ -16,9 +16,9 @@ namespace {
 // the pool costs more than one scene's attention (2 x 4 heads of 19 tokens
 // is 0.37 M).
 constexpr int64_t kSerialMultiplyAdds = int64_t{1} << 21;
-// Lanes of the softmax's sums: one AVX2 register of floats. Its sums are
-// added in this many lanes on every CPU, so that every CPU's clone gives the
-// same bits.
+// Lanes of the softmax's sums: one AVX2 register of floats. They are added
+// in this many lanes in the AVX-512 version too, so that it gives the AVX2
+// version's bits.
 constexpr int64_t kLanes = 8;
 // Lanes of the two products on CPUs with AVX-512: one register of floats.
 constexpr int64_t kWideLanes = 16;

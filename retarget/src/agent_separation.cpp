@@ -214,8 +214,9 @@ Contact deepest_contact(const TrunkSegments& a, glm::vec2 shift_a, const TrunkSe
 
 // Horizontal reach of a pose's trunk capsules around its pelvis, for quick
 // rejection: every trunk bone runs between trunk joints, and no capsule is
-// wider than 0.12 m (body_capsules.cpp), so a gap between two reaches is a
-// gap between all their capsules.
+// wider than 0.11 m (body_capsules.cpp; a test holds it there), so a gap
+// between two reaches is a gap between all their capsules, with 2 cm to
+// spare that the searches' skipping of pairs relies on.
 float trunk_reach(const JointPositions& p) {
   float reach = 0.0f;
   for (int j : kTrunkBones) reach = std::max(reach, glm::length(glm::vec2(p[j].x - p[0].x, p[j].z - p[0].z)));
@@ -332,28 +333,30 @@ float clearing_distance(int frames, const std::function<float(int, float)>& dept
   std::vector<char> block_clear(static_cast<size_t>(blocks));
   std::atomic<bool> too_far{false};
   float r = 0.0f;
-  for (int round = 0; round < 64 && r <= farthest; ++round) {
-    run_claimed(blocks, workers, [&](int block) {
-      float next = r;
-      bool clear = true;
-      for (int t = block * frames / blocks; t < (block + 1) * frames / blocks && !too_far; ++t) {
-        if (r <= clear_until[t]) continue;
-        if (r >= blocked_until[t]) {
-          const float d = depth(t, r);
-          if (d <= 0.0f) {
-            clear_until[t] = r - d;
-            continue;
-          }
-          blocked_until[t] = r + d;
+  auto look_at_block = [&](int block) {
+    float next = r;
+    bool clear = true;
+    for (int t = block * frames / blocks; t < (block + 1) * frames / blocks && !too_far; ++t) {
+      if (r <= clear_until[t]) continue;
+      if (r >= blocked_until[t]) {
+        const float d = depth(t, r);
+        if (d <= 0.0f) {
+          clear_until[t] = r - d;
+          continue;
         }
-        clear = false;
-        next = std::max(next, blocked_until[t]);
-        // The next move would already go past `farthest`: the other frames cannot change that.
-        if (next + kMargin > farthest) too_far = true;
+        blocked_until[t] = r + d;
       }
-      block_next[block] = next;
-      block_clear[block] = clear;
-    });
+      clear = false;
+      next = std::max(next, blocked_until[t]);
+      // The next move would already go past `farthest`: the other frames cannot change that.
+      if (next + kMargin > farthest) too_far = true;
+    }
+    block_next[block] = next;
+    block_clear[block] = clear;
+  };
+  for (int round = 0; round < 64 && r <= farthest; ++round) {
+    if (blocks == 1) look_at_block(0);
+    else run_claimed(blocks, workers, look_at_block);
     if (too_far) return std::numeric_limits<float>::infinity();
     if (std::all_of(block_clear.begin(), block_clear.end(), [](char c) { return c != 0; })) return r;
     r = *std::max_element(block_next.begin(), block_next.end()) + kMargin;
@@ -407,7 +410,8 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
     const int a = pair.a, b = pair.b;
     const glm::vec3& pa = scene.agents[a].joints.frames[t][0];
     const glm::vec3& pb = scene.agents[b].joints.frames[t][0];
-    const glm::vec2 apart = glm::vec2(pb.x, pb.z) + shift[b][t] + extra - glm::vec2(pa.x, pa.z) - shift[a][t];
+    const glm::vec2 sb = shift[b][t] + extra;  // added first, as deepest_contact's offset is
+    const glm::vec2 apart = glm::vec2(pb.x, pb.z) + sb - glm::vec2(pa.x, pa.z) - shift[a][t];
     return (reach[a][t] + reach[b][t] + pair.clearance) - glm::length(apart);
   };
   // The deepest contact of pair (a, b) at frame t, with b moved by `extra` beyond its shift.
@@ -647,10 +651,10 @@ SeparationReport separate_agents(Scene& scene, const SeparationOptions& o) {
         const bool others_lose = !(kOwnDirectionShare * longest[0] > least_possible);
         if (!others_lose) {
           SharedBound other_bound(kOwnDirectionShare * longest[0]);
+          // (A finite move is at least the deepest sampled depth plus the
+          // search's margin, so the bound never falls to least_possible.)
           run_claimed(kStepDirections, workers, [&](int i) {
-            const float bound = other_bound.get();
-            if (!(bound > least_possible)) return;
-            longest[i + 1] = longest_move(step_direction(i), bound);
+            longest[i + 1] = longest_move(step_direction(i), other_bound.get());
             other_bound.lower_to(longest[i + 1]);
           });
         }

@@ -22,6 +22,7 @@ struct GenerateOptions {
   std::string out;
   std::string model;
   std::string pflow_steps;
+  bool pflow_steps_given = false;  // so that an empty --pflow-steps "" is refused, not the default
   std::string precision = "fp32";
   ExportOptions export_options;
   bool quiet = false;
@@ -42,7 +43,8 @@ void run_generate(GenerateOptions& o) {
   if (!o.export_options.rig.empty() && !std::filesystem::is_regular_file(o.export_options.rig))
     throw DataError(o.export_options.rig, "no such rig file");
   o.export_options = checked_export_flags(o.out, o.export_options);
-  if (!o.pflow_steps.empty()) std::tie(o.params.pflow_low_steps, o.params.pflow_high_steps) = parse_step_pair("--pflow-steps", o.pflow_steps);
+  if (o.pflow_steps_given)
+    std::tie(o.params.pflow_low_steps, o.params.pflow_high_steps) = parse_step_pair("--pflow-steps", o.pflow_steps);
   o.params.bf16 = o.precision == "bf16";
   std::string model_path = o.model.empty() ? default_model_path() : o.model;
   auto generator = Generator::load(model_path);
@@ -76,7 +78,13 @@ void add_generate_command(CLI::App& app) {
       ->check(unsigned_64());
   cmd->add_option("--out", o->out, "Output file: .json (the scene), .bvh (one per agent), .fbx, .gltf or .glb")->required();
   cmd->add_option("--model", o->model, "Model file (default: $UMF_MODEL or the embedded default)");
-  cmd->add_option("--pflow-steps", o->pflow_steps, "P-Flow steps LOW,HIGH (default 45,5)");
+  cmd->add_option_function<std::string>(
+      "--pflow-steps",
+      [o](const std::string& text) {
+        o->pflow_steps = text;
+        o->pflow_steps_given = true;
+      },
+      "P-Flow steps LOW,HIGH (default 45,5)");
   cmd->add_option("--sflow-steps", o->params.sflow_steps, "S-Flow steps per further person")->capture_default_str();
   cmd->add_option("--guidance", o->params.guidance, "Classifier-free guidance scale of P-Flow (the first person)")
       ->capture_default_str();

@@ -69,6 +69,8 @@ TEST(AgentSeparation, CoincidentPeopleEndApartWithTheirPosesKept) {
   SeparationOptions o;
   auto report = separate_agents(after, o);
   EXPECT_GT(report.overlap_before_m, 0.2);
+  // Measured with frames and pairs skipped where the reaches cannot overlap more: the same worst overlap.
+  EXPECT_NEAR(report.overlap_before_m, worst_trunk_overlap(before), 1e-5);
   EXPECT_LE(report.overlap_after_m, o.tolerance_m);
   EXPECT_LE(worst_trunk_overlap(after), o.tolerance_m + 1e-4);
   expect_rigid_horizontal_shift(before, after);
@@ -371,6 +373,7 @@ TEST(AgentSeparation, AMillingCrowdEndsApart) {
   const SeparationOptions o;
   const SeparationReport report = separate_agents(after, o);
   EXPECT_GT(report.overlap_before_m, 0.15);
+  EXPECT_NEAR(report.overlap_before_m, worst_trunk_overlap(before), 1e-5);
   EXPECT_TRUE(report.converged);
   EXPECT_LE(report.overlap_after_m, 0.0);
   expect_rigid_horizontal_shift(before, after);
@@ -400,6 +403,14 @@ TEST(AgentSeparation, APersonSqueezedBetweenTwoStepsOutOfTheLine) {
   EXPECT_GT(std::abs(moved.z), 0.2f);
   for (int t = 1; t < after.num_frames(); ++t)
     EXPECT_LT(glm::length(after.agents[2].joints.frames[t][0] - before.agents[2].joints.frames[t][0] - moved), 0.01f) << t;
+}
+
+// Keeping apart skips a pair wherever its reaches (trunk_reach: the trunk
+// joints' farthest horizontal offset plus 0.12 m) do not come deeper than a
+// contact found already. That holds while no capsule radius passes 0.11 m:
+// a contact is then 2 cm or more shallower than the reaches.
+TEST(AgentSeparation, NoCapsuleIsWiderThanTheReachAllowsFor) {
+  for (int j = 0; j < kNumJoints; ++j) EXPECT_LE(bone_radius(j), 0.11f) << smpl_joint_names()[j];
 }
 
 TEST(AgentSeparation, ScenesOfUnequalLengthAreRejected) {

@@ -85,6 +85,7 @@ def test_people_are_kept_apart_by_whole_body_shifts(run_umf, model, tmp_path):
     (["--pflow-steps", "45,5x"], "got '45,5x'"),
     (["--pflow-steps", "-1,5"], "got '-1,5'"),
     (["--pflow-steps", "5,0"], "got '5,0'"),
+    (["--pflow-steps", ""], "got ''"),
     (["--sflow-steps", "0"], "S-Flow steps must be at least 1, got 0"),
     (["--seed", "-1"], "--seed: must be a whole number from 0 to 18446744073709551615, got '-1'"),
     (["--seed", "18446744073709551616"], "got '18446744073709551616'"),

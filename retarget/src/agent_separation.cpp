@@ -179,14 +179,18 @@ glm::vec3 relative_offset(glm::vec2 shift_a, glm::vec2 shift_b) {
   return glm::vec3(shift_b.x - shift_a.x, 0.0f, shift_b.y - shift_a.y);
 }
 
+// A contact's depth from its bounded deepest pair. Bone pairs whose bounding
+// spheres are apart by more than the clearance cannot be the deepest contact
+// of two touching bodies; the highest bound is then what clearing_distance
+// needs: no contact before b moves that far.
+float depth_of(const DeepestPair& deepest) {
+  return deepest.highest_bound < 0.0f ? deepest.highest_bound : deepest.depth;
+}
+
 // The depth of deepest_contact alone.
 float contact_depth(const TrunkSegments& a, glm::vec2 shift_a, const TrunkSegments& b, glm::vec2 shift_b,
                     float clearance) {
-  const DeepestPair deepest = deepest_pair(a, b, relative_offset(shift_a, shift_b), clearance, true);
-  // Bone pairs whose bounding spheres are apart by more than the clearance
-  // cannot be the deepest contact of two touching bodies; the highest bound
-  // is then what clearing_distance needs: no contact before b moves that far.
-  return deepest.highest_bound < 0.0f ? deepest.highest_bound : deepest.depth;
+  return depth_of(deepest_pair(a, b, relative_offset(shift_a, shift_b), clearance, true));
 }
 
 // The deepest trunk contact between poses a and b, each shifted
@@ -198,7 +202,7 @@ Contact deepest_contact(const TrunkSegments& a, glm::vec2 shift_a, const TrunkSe
   const glm::vec3 offset = relative_offset(shift_a, shift_b);
   const DeepestPair deepest = deepest_pair(a, b, offset, clearance, true);
   Contact best;
-  best.depth = deepest.highest_bound < 0.0f ? deepest.highest_bound : deepest.depth;
+  best.depth = depth_of(deepest);
   if (best.depth <= 0.0f) return best;
   const size_t i = static_cast<size_t>(deepest.pair) / kBones, j = static_cast<size_t>(deepest.pair) % kBones;
   const auto c = closest_points(a.start[i], a.end[i], b.start[j] + offset, b.end[j] + offset);

@@ -60,7 +60,7 @@ std::pair<int, int> step_pair(const py::object& steps) {
 Scene generate(PyGenerator& g, const std::string& prompt, int agents, float seconds, uint64_t seed,
                const py::object& pflow_steps, int sflow_steps, float guidance, float sflow_guidance, int threads,
                const py::object& progress, CancelToken* cancel, bool keep_apart, bool solve_skeleton,
-               const std::string& precision) {
+               const std::string& precision, float sflow_guided_until) {
   GenerateParams p = default_generate_params();
   p.prompt = prompt;
   p.agents = agents;
@@ -70,6 +70,7 @@ Scene generate(PyGenerator& g, const std::string& prompt, int agents, float seco
   p.sflow_steps = sflow_steps;
   p.guidance = guidance;
   p.sflow_guidance = sflow_guidance;
+  p.sflow_guided_until = sflow_guided_until;
   p.keep_apart = keep_apart;
   p.solve_skeleton = solve_skeleton;
   if (precision != "fp32" && precision != "bf16")
@@ -133,13 +134,14 @@ void bind_generator(py::module_& m) {
            "decoder's joints instead of their bone-length-true solve with planted feet. precision='bf16' runs the\n"
            "matrix products in bfloat16 (faster on CPUs with avx512_bf16; the motion differs by rounding).\n"
            "guidance is P-Flow's classifier-free guidance scale (the first person), sflow_guidance S-Flow's (every\n"
-           "further person).",
+           "further person). S-Flow evaluates both guidance branches before sflow_guided_until of its path, in\n"
+           "(0, 1], and reuses their last difference after it (1: at every step, slower).",
            py::arg("prompt"), py::arg("agents") = 1, py::arg("seconds") = 6.0f,
            py::arg("seed") = 0, py::arg("pflow_steps") = py::make_tuple(45, 5), py::arg("sflow_steps") = 10,
            py::arg("guidance") = kDefaults.guidance, py::arg("sflow_guidance") = kDefaults.sflow_guidance,
            py::arg("threads") = 0, py::arg("progress") = py::none(),
            py::arg("cancel") = py::none(), py::arg("keep_apart") = true, py::arg("solve_skeleton") = true,
-           py::arg("precision") = "fp32");
+           py::arg("precision") = "fp32", py::arg("sflow_guided_until") = kDefaults.sflow_guided_until);
 }
 
 }  // namespace umf::python

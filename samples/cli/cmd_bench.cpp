@@ -92,12 +92,23 @@ int flow_text_tokens(const UmfConfig& c) { return c.flow_text_tokens ? 12 : 0; }
 // Latent tokens at the lowest pyramid resolution (each stage halves the grid side).
 int coarse_tokens(const UmfConfig& c) { return c.latent_tokens >> (2 * (c.pyramid_stages - 1)); }
 
-double budget_flops(const UmfConfig& c, int low, int high, int sflow, int agents, double frames) {
+// S-Flow's Euler steps that evaluate both guidance branches: those that start
+// before `guided_until` of the path, and the first in any case.
+int sflow_guided_steps(int sflow, double guided_until) {
+  int guided = 0;
+  for (int m = 0; m < sflow; ++m) guided += static_cast<double>(m) / sflow < guided_until - 1e-9;
+  return std::max(1, guided);
+}
+
+double budget_flops(const UmfConfig& c, int low, int high, int sflow, int agents, double frames,
+                    double sflow_guided_until) {
   const double text = flow_text_tokens(c);
   const double coarse = coarse_tokens(c);
   double f = low * denoiser_flops(c, c.pflow_layers, low > 0 ? coarse : c.latent_tokens, text) +
              high * denoiser_flops(c, c.pflow_layers, c.latent_tokens, text);
-  f += (agents - 1) * sflow * denoiser_flops(c, c.sflow_layers, c.latent_tokens, text);
+  // A step after the guided part runs the conditional branch alone: half the rows.
+  const int guided = sflow_guided_steps(sflow, sflow_guided_until);
+  f += (agents - 1) * (guided + 0.5 * (sflow - guided)) * denoiser_flops(c, c.sflow_layers, c.latent_tokens, text);
   return f + decode_flops(c, frames, agents);
 }
 
@@ -136,8 +147,11 @@ void run_bench(const BenchOptions& o) {
   const UmfConfig config = load_model(path).metadata.config;
   const double frames = std::round(o.seconds * config.fps);
   const bool bf16 = o.precision == "bf16";
-  auto params_of = [&](int low, int high, int sflow, int agents, bool keep_apart = true, bool packed = true) {
+  const float guided_until = default_generate_params().sflow_guided_until;
+  auto params_of = [&](int low, int high, int sflow, int agents, bool keep_apart = true, bool packed = true,
+                       float sflow_guided_until = default_generate_params().sflow_guided_until) {
     GenerateParams p = default_generate_params();
+    p.sflow_guided_until = sflow_guided_until;
     p.bf16 = bf16;
     p.packed_weights = packed;
     p.keep_apart = keep_apart;
@@ -212,7 +226,7 @@ void run_bench(const BenchOptions& o) {
   for (size_t i = 0; i < budgets.size(); ++i) {
     const Budget& b = budgets[i];
     const Timing& t = times[i];
-    double gf = budget_flops(config, b.low, b.high, b.sflow, 2, frames) / 1e9;
+    double gf = budget_flops(config, b.low, b.high, b.sflow, 2, frames, guided_until) / 1e9;
     char name[32];
     std::snprintf(name, sizeof name, "%d/%d/%d", b.low, b.high, b.sflow);
     std::printf("  %-22s %10.2f %10.3f %10.1f %11.2fx %12.3f %11.2fx\n", name, gf, t.total, gf / t.total,
@@ -259,7 +273,7 @@ void run_bench(const BenchOptions& o) {
                     100.0 * per_extra / t2, previous_n, n);
       shares += share;
     }
-    double gf = budget_flops(config, 45, 5, 10, n, frames) / 1e9;
+    double gf = budget_flops(config, 45, 5, 10, n, frames, guided_until) / 1e9;
     std::printf("  %-8d %10.3f %14.3f %10.1f %24.3f\n", n, t, per_extra, gf / t,
                 compare_plain ? agent_times[i * per_count + 1].total : 0.0);
     previous = t;
@@ -277,6 +291,23 @@ void run_bench(const BenchOptions& o) {
   }
   if (t2 > 0.0) std::printf("\nN = 2 takes %.3f s (target 0.6 s)\n", t2);
   if (!shares.empty()) std::printf("each further person adds, of the N = 2 time: %s (target under 30%%)\n", shares.c_str());
+  // The same with both guidance branches at every S-Flow step: what holding
+  // their difference over the rest of the path saves, measured in turn.
+  if (agent_counts.size() >= 3 && agent_counts[1] == 2 && guided_until < 1.0f) {
+    const int from_n = agent_counts[agent_counts.size() - 2], to_n = agent_counts.back();
+    std::vector<GenerateParams> pairs;
+    for (int n : {2, from_n, to_n}) {
+      pairs.push_back(params_of(45, 5, 10, n));
+      pairs.push_back(params_of(45, 5, 10, n, true, true, 1.0f));
+    }
+    const std::vector<Timing> t = time_interleaved(pairs);
+    auto share = [&](int k) { return 100.0 * (t[4 + k].total - t[2 + k].total) / (to_n - from_n) / t[k].total; };
+    std::printf("S-Flow guided until t = %.2f (%d of its 10 steps evaluate both branches): N = 2 %.3f s, each further "
+                "person from N = %d to %d %.1f%% of it; with both branches at every step (--sflow-guided-until 1) "
+                "%.3f s and %.1f%%\n",
+                guided_until, sflow_guided_steps(10, guided_until), t[0].total, from_n, to_n, share(0), t[1].total,
+                share(1));
+  }
   // Keeping people apart runs after the networks; its cost grows with the
   // number of close pairs, so it is shown at the largest N.
   const int most = std::min(10, generator->info().max_agents);

@@ -83,6 +83,9 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--guidance", e.guidance, "Classifier-free guidance scale of P-Flow (the first person)")->capture_default_str();
   cmd->add_option("--sflow-guidance", e.sflow_guidance, "Classifier-free guidance scale of S-Flow (every further person)")
       ->capture_default_str();
+  cmd->add_option("--sflow-guided-until", e.sflow_guided_until,
+                  "S-Flow evaluates both guidance branches before this time of its path, in (0, 1], and reuses their "
+                  "last difference after it (1: at every step)")->capture_default_str();
   add_precision_option(cmd, o->precision, "fp32, or bf16: the generator's matrix products in bfloat16");
   cmd->add_flag("!--no-keep-apart", e.keep_apart, "Measure the model's own placement, without the generator's separation");
   cmd->add_flag("!--no-solve", e.solve_skeleton,

@@ -90,6 +90,9 @@ void add_generate_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--sflow-guidance", o->params.sflow_guidance,
                   "Classifier-free guidance scale of S-Flow (every further person)")->capture_default_str();
+  cmd->add_option("--sflow-guided-until", o->params.sflow_guided_until,
+                  "S-Flow evaluates both guidance branches before this time of its path, in (0, 1], and reuses their "
+                  "last difference after it (1: at every step, slower)")->capture_default_str();
   cmd->add_flag("--rk4", o->params.use_rk4, "Integrate with RK4 instead of Euler");
   add_precision_option(cmd, o->precision, "fp32, or bf16: matrix products in bfloat16 (faster with avx512_bf16)");
   cmd->add_flag("!--no-keep-apart", o->params.keep_apart,

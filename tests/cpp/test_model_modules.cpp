@@ -476,6 +476,60 @@ TEST_F(FlowTest, GroupStartNoiseMovesGroupStartsOnly) {
   EXPECT_THROW(c.validate(), InvalidArgument);
 }
 
+// S-Flow evaluates both guidance branches before guided_until and, after it,
+// the conditional branch plus the guidance difference it last evaluated:
+// checked against Euler steps written out by hand from the denoiser itself.
+TEST_F(FlowTest, SFlowGuidesTheStartOfItsPathAndHoldsTheLastDifference) {
+  auto c = tiny_config();
+  SFlow sflow(c);
+  TextEncoder text(c);
+  torch::NoGradGuard no_grad;
+  sflow->denoiser->out->weight.normal_(0.0, 0.5);  // so that the branches differ
+  auto vocab = Vocabulary::build({"a person walks up and waves"});
+  auto cond = text->forward(ids_of(vocab, {"a person walks up and waves", "waves"}, c.text_max_len));
+  auto pair = cat_conditions(cond, text->empty(2));
+  auto ds = torch::ones({2}, torch::kLong);
+  auto prev = torch::randn({2, 1, 4, 4});
+  const double scale = 2.5;
+  const int steps = 10;
+  auto by_hand = [&](double guided_until) {
+    auto x = sflow->context(prev);  // a pair's second person starts at C
+    const FlowPrefix conditional = sampling_prefix(sflow->denoiser, ds, cond);
+    const FlowPrefix unconditional = sampling_prefix(sflow->denoiser, ds, text->empty(2));
+    torch::Tensor difference;
+    for (int m = 0; m < steps; ++m) {
+      const double t = m * (1.0 / steps);
+      auto tb = torch::full({2}, t);
+      auto vc = sflow->denoiser->forward(x, tb, conditional, sflow->level);
+      if (t < guided_until - 1e-9 || !difference.defined())
+        difference = vc - sflow->denoiser->forward(x, tb, unconditional, sflow->level);
+      x = x + (1.0 / steps) * (vc + (scale - 1.0) * difference);
+    }
+    return x;
+  };
+  FlowSampleOptions o;
+  o.steps = {steps};
+  o.guidance = scale;
+  int evaluations = 0;
+  o.after_evaluation = [&] { ++evaluations; };
+  auto every_step = sflow->sample(prev, pair, ds, o);
+  EXPECT_LT(max_abs_diff(every_step, by_hand(1.0)), 1e-5);
+  EXPECT_EQ(evaluations, steps);
+  o.guided_until = 0.5;
+  evaluations = 0;
+  auto first_half = sflow->sample(prev, pair, ds, o);
+  EXPECT_LT(max_abs_diff(first_half, by_hand(0.5)), 1e-5);
+  EXPECT_EQ(evaluations, steps) << "progress counts every evaluation, guided or not";
+  EXPECT_GT(max_abs_diff(first_half, every_step), 1e-4) << "the held difference is not the evaluated one";
+  // Even the shortest guided part evaluates both branches once: the first step.
+  o.guided_until = 1e-6;
+  EXPECT_LT(max_abs_diff(sflow->sample(prev, pair, ds, o), by_hand(1e-6)), 1e-5);
+  // At scale 1 only the conditional branch is needed, stacked or not.
+  o.guidance = 1.0;
+  o.guided_until = 1.0;
+  EXPECT_LT(max_abs_diff(sflow->sample(prev, pair, ds, o), sflow->sample(prev, cond, ds, o)), 1e-6);
+}
+
 TEST_F(FlowTest, TinySFlowLearnsAFixedOffsetReaction) {
   auto c = tiny_config();
   c.text_dropout = 0.0;

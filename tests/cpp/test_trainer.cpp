@@ -578,6 +578,14 @@ TEST_F(TrainerTest, GeneratorRunsAlgorithmOneForAnyNumberOfAgents) {
   p.seed = 5;
   p.keep_apart = false;
   Scene apart_base = g->generate(p);
+  // So does guiding S-Flow's whole path instead of its first half.
+  ASSERT_EQ(p.sflow_guided_until, 0.5f);
+  p.sflow_guided_until = 1.0f;
+  Scene guided_throughout = g->generate(p);
+  p.sflow_guided_until = 0.5f;
+  for (int t = 0; t < 30; ++t)
+    ASSERT_EQ(guided_throughout.agents[0].joints.frames[t], apart_base.agents[0].joints.frames[t]);
+  EXPECT_NE(guided_throughout.agents[1].joints.frames[10], apart_base.agents[1].joints.frames[10]);
   p.sflow_guidance = 1.0f;
   Scene unguided = g->generate(p);
   for (int t = 0; t < 30; ++t) ASSERT_EQ(unguided.agents[0].joints.frames[t], apart_base.agents[0].joints.frames[t]);
@@ -676,6 +684,9 @@ TEST_F(TrainerTest, GeneratorBatchKeepsEachSceneAndABatchOfOneIsGenerate) {
   batch[2].agents = 3;
   EXPECT_THROW(g->generate_batch(batch), InvalidArgument);
   batch[2].agents = 2;
+  batch[2].sflow_guided_until = 1.0f;
+  EXPECT_THROW(g->generate_batch(batch), InvalidArgument);
+  batch[2].sflow_guided_until = batch[0].sflow_guided_until;
   batch[2].seconds = 50.0f;
   EXPECT_THROW(g->generate_batch(batch), InvalidArgument);
 }
@@ -1034,6 +1045,11 @@ TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {
   q = p;
   q.sflow_guidance = -1.0f;
   EXPECT_NE(message(q).find("S-Flow guidance must be a finite number >= 0, got -1"), std::string::npos);
+  for (float until : {0.0f, 1.5f, std::numeric_limits<float>::quiet_NaN()}) {
+    q = p;
+    q.sflow_guided_until = until;
+    EXPECT_NE(message(q).find("S-Flow's guided part of the path must be in (0, 1], got "), std::string::npos) << until;
+  }
   q = p;
   q.guidance = std::numeric_limits<float>::infinity();
   EXPECT_NE(message(q).find("guidance must be a finite number >= 0, got inf"), std::string::npos);

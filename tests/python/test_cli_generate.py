@@ -91,6 +91,8 @@ def test_people_are_kept_apart_by_whole_body_shifts(run_umf, model, tmp_path):
     (["--seed", "18446744073709551616"], "got '18446744073709551616'"),
     (["--threads", "-3"], "must be at least 0, got -3"),
     (["--guidance", "inf"], "guidance must be a finite number >= 0, got inf"),
+    (["--sflow-guided-until", "0"], "S-Flow's guided part of the path must be in (0, 1], got 0"),
+    (["--sflow-guided-until", "1.5"], "must be in (0, 1], got 1.5"),
     # Export problems are found before the motion is generated.
     (["--z-up", "--out-ext", ".glb"], "Y-up"),
     (["--rig", CMU_BVH, "--map", "bogus", "--out-ext", ".fbx"], "unknown bone map preset 'bogus'"),
@@ -156,6 +158,17 @@ def test_unwritable_output_fails_before_work(run_umf, model, tmp_path):
     assert result.returncode == 3 and "output folder does not exist" in result.stderr
     result = run_umf("generate", "--prompt", "walk", "--out", tmp_path / "x.bvhx", "--model", model)
     assert result.returncode == 2
+
+
+def test_bench_prints_every_table_and_what_the_guided_part_saves(run_umf, model):
+    result = run_umf("bench", "--model", model, "--repeats", 1, "--seconds", 2, check_code=0)
+    out = result.stdout
+    for line in ["Step budgets, N = 2", "  45/5/10 ", "  0/50/10 ", "Agents, budget 45/5/10", "N = 2 takes ",
+                 "each further person adds, of the N = 2 time: ", "Scenes per pass, N = 2"]:
+        assert line in out, (line, out)
+    # The default guides S-Flow's first five steps; the bench also times every step guided.
+    assert "S-Flow guided until t = 0.50 (5 of its 10 steps evaluate both branches)" in out, out
+    assert "with both branches at every step (--sflow-guided-until 1)" in out, out
 
 
 def test_bench_apart_reports_every_group_size_the_model_holds(run_umf, model):

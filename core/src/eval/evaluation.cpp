@@ -92,6 +92,7 @@ class SceneMaker {
         p.sflow_steps = o_.sflow_steps;
         p.guidance = o_.guidance;
         p.sflow_guidance = o_.sflow_guidance;
+        p.sflow_guided_until = o_.sflow_guided_until;
         p.keep_apart = o_.keep_apart;
         p.solve_skeleton = o_.solve_skeleton;
         p.bf16 = o_.bf16;
@@ -513,7 +514,8 @@ EvalReport evaluate_model(const EvalOptions& o) {
                   {"replications", std::to_string(o.replications)},
                   {"budget", std::to_string(o.pflow_low_steps) + "/" + std::to_string(o.pflow_high_steps) + "/" +
                                  std::to_string(o.sflow_steps) + ", guidance " + std::to_string(o.guidance).substr(0, 4) +
-                                 " (S-Flow " + std::to_string(o.sflow_guidance).substr(0, 4) + ")"},
+                                 " (S-Flow " + std::to_string(o.sflow_guidance).substr(0, 4) + ", both branches until t = " +
+                                 std::to_string(o.sflow_guided_until).substr(0, 4) + ")"},
                   {"keep apart", o.keep_apart ? "yes" : "no"},
                   {"solved onto a skeleton", o.solve_skeleton ? "yes" : "no"},
                   {"precision", o.bf16 ? "bf16" : "fp32"}};

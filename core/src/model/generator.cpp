@@ -77,7 +77,7 @@ class ModelGenerator : public Generator {
       validate(q, mi);
       if (q.agents != p.agents || q.pflow_low_steps != p.pflow_low_steps || q.pflow_high_steps != p.pflow_high_steps ||
           q.sflow_steps != p.sflow_steps || q.guidance != p.guidance ||
-          q.sflow_guidance != p.sflow_guidance || q.use_rk4 != p.use_rk4 || q.bf16 != p.bf16 ||
+          q.sflow_guidance != p.sflow_guidance || q.sflow_guided_until != p.sflow_guided_until || q.use_rk4 != p.use_rk4 || q.bf16 != p.bf16 ||
           q.packed_weights != p.packed_weights)
         throw InvalidArgument(
             "a generation batch needs one agent count, step budget, guidance and precision for all its scenes");
@@ -140,6 +140,7 @@ class ModelGenerator : public Generator {
     FlowSampleOptions so = po;
     so.steps = {p.sflow_steps};
     so.guidance = p.sflow_guidance;
+    so.guided_until = p.sflow_guided_until;
     for (int i = 1; i < p.agents; ++i) {
       auto prev = torch::stack(generated, 1);  // [B, i, p, r]
       generated.push_back(m_.model->sflow->sample(prev, cond_pair, dataset, so, p.agents >= 3));
@@ -271,6 +272,9 @@ class ModelGenerator : public Generator {
       throw InvalidArgument("guidance must be a finite number >= 0, got " + plain_number(p.guidance));
     if (!(p.sflow_guidance >= 0.0f) || !std::isfinite(p.sflow_guidance))
       throw InvalidArgument("S-Flow guidance must be a finite number >= 0, got " + plain_number(p.sflow_guidance));
+    if (!(p.sflow_guided_until > 0.0f && p.sflow_guided_until <= 1.0f))
+      throw InvalidArgument("S-Flow's guided part of the path must be in (0, 1], got " +
+                            plain_number(p.sflow_guided_until));
   }
 
   // 6, 0.5, 1e+09, nan: as a user would type it, not std::to_string's 6.000000.

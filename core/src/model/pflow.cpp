@@ -32,7 +32,10 @@ FlowPrefix sampling_prefix(FlowDenoiser& denoiser, const torch::Tensor& dataset,
 torch::Tensor denoiser_velocity(FlowDenoiser& denoiser, const torch::Tensor& z, double t, const FlowPrefix& prefix,
                                 double guidance, int level) {
   auto tb = torch::full({z.size(0)}, t, z.options());
-  if (prefix.batch() != z.size(0)) return denoiser->guided(z, tb, prefix, guidance, level);
+  if (prefix.batch() != z.size(0)) {
+    if (guidance == 1.0) return denoiser->forward(z, tb, prefix.first(z.size(0)), level);
+    return denoiser->guided(z, tb, prefix, guidance, level);
+  }
   TORCH_CHECK(guidance == 1.0, "guidance needs the conditional and unconditional text stacked");
   return denoiser->forward(z, tb, prefix, level);
 }

@@ -98,9 +98,29 @@ torch::Tensor SFlowImpl::sample(const torch::Tensor& prev, const TextCondition& 
   // prev: [B, A, p, r] -> W: [B, p, r]
   if (o.steps.size() != 1) throw InvalidArgument("S-Flow: one step budget (T_S) expected");
   auto C = context(prev);
+  const int64_t B = C.size(0);
   const FlowPrefix prefix = sampling_prefix(denoiser, context_tokens(dataset, prev.size(1), group_scene), cond_pair);
+  const bool guided = prefix.batch() != B && o.guidance != 1.0;
+  const FlowPrefix conditional = prefix.batch() != B ? prefix.first(B) : prefix;
+  // Guidance over the start of the path only (o.guided_until): what the
+  // person does is settled early. Holding the last difference of the branches
+  // over the rest kept the prompt checks' results where dropping guidance
+  // there lost the wave, and each later step runs half the rows
+  // (docs/RESULTS.md).
+  torch::Tensor last_difference;  // c - u at the last evaluation of both branches
   VelocityField field = [&](const torch::Tensor& x, double t) {
-    auto v = denoiser_velocity(denoiser, x, t, prefix, o.guidance, level);
+    auto tb = torch::full({B}, t, x.options());
+    torch::Tensor v;
+    // A time that reaches guided_until only up to rounding counts as past it.
+    if (guided && (t < o.guided_until - 1e-9 || !last_difference.defined())) {
+      auto both = denoiser->forward(torch::cat({x, x}), torch::cat({tb, tb}), prefix, level);
+      auto vc = both.slice(0, 0, B), vu = both.slice(0, B, 2 * B);
+      last_difference = vc - vu;
+      v = vu + o.guidance * last_difference;
+    } else {
+      v = denoiser->forward(x, tb, conditional, level);
+      if (guided) v = v + (o.guidance - 1.0) * last_difference;
+    }
     if (o.after_evaluation) o.after_evaluation();
     return v;
   };

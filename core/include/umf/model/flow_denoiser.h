@@ -42,6 +42,10 @@ struct FlowPrefix {
   torch::Tensor tokens;  // [B, 2 + L, w]
   torch::Tensor valid;   // [B, 2 + L + n] bool with text tokens (n latent tokens follow), else undefined
   int64_t batch() const { return tokens.size(0); }
+  // The first B samples: the conditional branch of a prefix that holds both.
+  FlowPrefix first(int64_t B) const {
+    return {tokens.slice(0, 0, B), valid.defined() ? valid.slice(0, 0, B) : valid};
+  }
 };
 
 struct FlowDenoiserImpl : torch::nn::Module {

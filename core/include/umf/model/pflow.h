@@ -27,6 +27,10 @@ struct PFlowLoss {
 struct FlowSampleOptions {
   std::vector<int> steps;      // per stage, lowest resolution first (P-Flow), or {T_S} (S-Flow)
   double guidance = 3.0;       // 1 = conditional branch only
+  // S-Flow: both guidance branches are evaluated only before this time of the
+  // path (in [0, 1]); later evaluations run the conditional branch alone and
+  // add the guidance difference c - u last evaluated. 1: every evaluation guided.
+  double guided_until = 1.0;
   Integrator method = Integrator::kEuler;
   c10::optional<at::Generator> generator;
   // Called after every evaluation of the velocity field (progress; cancel by throwing).
@@ -59,7 +63,8 @@ TORCH_MODULE(PFlow);
 FlowPrefix sampling_prefix(FlowDenoiser& denoiser, const torch::Tensor& dataset, const TextCondition& cond_pair);
 
 // Velocity of a denoiser with or without guidance: guided when the prefix
-// holds both branches (2B samples for the B of z).
+// holds both branches (2B samples for the B of z) and guidance is not 1; at 1
+// only the conditional branch is evaluated.
 torch::Tensor denoiser_velocity(FlowDenoiser& denoiser, const torch::Tensor& z, double t, const FlowPrefix& prefix,
                                 double guidance, int level);
 

@@ -578,14 +578,15 @@ TEST_F(TrainerTest, GeneratorRunsAlgorithmOneForAnyNumberOfAgents) {
   p.seed = 5;
   p.keep_apart = false;
   Scene apart_base = g->generate(p);
-  // So does guiding S-Flow's whole path instead of its first half.
-  ASSERT_EQ(p.sflow_guided_until, 0.5f);
-  p.sflow_guided_until = 1.0f;
-  Scene guided_throughout = g->generate(p);
+  // So does holding the guidance difference over the end of S-Flow's path
+  // (its three steps start at 0, 1/3 and 2/3: the default 0.7 guides them all).
+  const float default_guided_until = p.sflow_guided_until;
   p.sflow_guided_until = 0.5f;
+  Scene held_end = g->generate(p);
+  p.sflow_guided_until = default_guided_until;
   for (int t = 0; t < 30; ++t)
-    ASSERT_EQ(guided_throughout.agents[0].joints.frames[t], apart_base.agents[0].joints.frames[t]);
-  EXPECT_NE(guided_throughout.agents[1].joints.frames[10], apart_base.agents[1].joints.frames[10]);
+    ASSERT_EQ(held_end.agents[0].joints.frames[t], apart_base.agents[0].joints.frames[t]);
+  EXPECT_NE(held_end.agents[1].joints.frames[10], apart_base.agents[1].joints.frames[10]);
   p.sflow_guidance = 1.0f;
   Scene unguided = g->generate(p);
   for (int t = 0; t < 30; ++t) ASSERT_EQ(unguided.agents[0].joints.frames[t], apart_base.agents[0].joints.frames[t]);

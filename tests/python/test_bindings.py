@@ -121,7 +121,7 @@ def test_sflow_guidance_changes_the_further_people_only(generator):
     assert not np.array_equal(base.positions[1], other.positions[1])
     with pytest.raises(umf.InvalidArgument, match="S-Flow guidance"):
         generator.generate("two people wave", sflow_guidance=-1.0, **kwargs)
-    # Guiding S-Flow's whole path, not only its first half, also changes the further people only.
+    # Guiding S-Flow's whole path, not only its start, also changes the further people only.
     throughout = generator.generate("two people wave", sflow_guided_until=1.0, **kwargs)
     np.testing.assert_array_equal(base.positions[0], throughout.positions[0])
     assert not np.array_equal(base.positions[1], throughout.positions[1])

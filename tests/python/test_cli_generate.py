@@ -166,8 +166,8 @@ def test_bench_prints_every_table_and_what_the_guided_part_saves(run_umf, model)
     for line in ["Step budgets, N = 2", "  45/5/10 ", "  0/50/10 ", "Agents, budget 45/5/10", "N = 2 takes ",
                  "each further person adds, of the N = 2 time: ", "Scenes per pass, N = 2"]:
         assert line in out, (line, out)
-    # The default guides S-Flow's first five steps; the bench also times every step guided.
-    assert "S-Flow guided until t = 0.50 (5 of its 10 steps evaluate both branches)" in out, out
+    # The default guides S-Flow's first seven steps; the bench also times every step guided.
+    assert "S-Flow guided until t = 0.70 (7 of its 10 steps evaluate both branches)" in out, out
     assert "with both branches at every step (--sflow-guided-until 1)" in out, out
 
 

@@ -39,7 +39,7 @@ struct GenerateParams {
   // S-Flow evaluates both guidance branches only before this time of its path,
   // in (0, 1]; later steps run the conditional branch and add the last
   // difference of the two. 1: both branches at every step (slower).
-  float sflow_guided_until = 0.5f;
+  float sflow_guided_until = 0.7f;
   bool use_rk4 = false;       // RK4 instead of Euler (4 evaluations per step)
   // Shift people apart where their trunks or legs overlap (agent_separation.h);
   // false returns the model's placement untouched.

@@ -104,9 +104,8 @@ torch::Tensor SFlowImpl::sample(const torch::Tensor& prev, const TextCondition& 
   const FlowPrefix conditional = prefix.batch() != B ? prefix.first(B) : prefix;
   // Guidance over the start of the path only (o.guided_until): what the
   // person does is settled early. Holding the last difference of the branches
-  // over the rest kept the prompt checks' results where dropping guidance
-  // there lost the wave, and each later step runs half the rows
-  // (docs/RESULTS.md).
+  // over the rest keeps the wave that dropping guidance there loses, and each
+  // later step runs half the rows (docs/RESULTS.md).
   torch::Tensor last_difference;  // c - u at the last evaluation of both branches
   VelocityField field = [&](const torch::Tensor& x, double t) {
     auto tb = torch::full({B}, t, x.options());

@@ -62,7 +62,7 @@ struct EvalOptions {
   int pflow_low_steps = 45, pflow_high_steps = 5, sflow_steps = 10;
   float guidance = 3.0f;           // P-Flow's
   float sflow_guidance = 3.0f;
-  float sflow_guided_until = 0.5f;  // GenerateParams::sflow_guided_until
+  float sflow_guided_until = 0.7f;  // GenerateParams::sflow_guided_until
   bool keep_apart = true;         // the generator's separation of overlapping people
   bool solve_skeleton = true;     // the generator's bone-length-true solve with planted feet
   bool bf16 = false;              // the generator's bf16 matrix products (GenerateParams::bf16)

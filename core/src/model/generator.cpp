@@ -76,8 +76,8 @@ class ModelGenerator : public Generator {
     for (const auto& q : batch) {
       validate(q, mi);
       if (q.agents != p.agents || q.pflow_low_steps != p.pflow_low_steps || q.pflow_high_steps != p.pflow_high_steps ||
-          q.sflow_steps != p.sflow_steps || q.guidance != p.guidance ||
-          q.sflow_guidance != p.sflow_guidance || q.sflow_guided_until != p.sflow_guided_until || q.use_rk4 != p.use_rk4 || q.bf16 != p.bf16 ||
+          q.sflow_steps != p.sflow_steps || q.guidance != p.guidance || q.sflow_guidance != p.sflow_guidance ||
+          q.sflow_guided_until != p.sflow_guided_until || q.use_rk4 != p.use_rk4 || q.bf16 != p.bf16 ||
           q.packed_weights != p.packed_weights)
         throw InvalidArgument(
             "a generation batch needs one agent count, step budget, guidance and precision for all its scenes");

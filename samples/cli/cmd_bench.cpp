@@ -17,6 +17,7 @@
 #include "precision_option.h"
 #include "umf/generator.h"
 #include "umf/model/model_file.h"
+#include "umf/model/pflow.h"
 #include "number_checks.h"
 
 namespace umf::cli {
@@ -95,8 +96,10 @@ int coarse_tokens(const UmfConfig& c) { return c.latent_tokens >> (2 * (c.pyrami
 // S-Flow's Euler steps that evaluate both guidance branches: those that start
 // before `guided_until` of the path, and the first in any case.
 int sflow_guided_steps(int sflow, double guided_until) {
+  FlowSampleOptions o;
+  o.guided_until = guided_until;
   int guided = 0;
-  for (int m = 0; m < sflow; ++m) guided += static_cast<double>(m) / sflow < guided_until - 1e-9;
+  for (int m = 0; m < sflow; ++m) guided += o.guides_both_branches(static_cast<double>(m) / sflow);
   return std::max(1, guided);
 }
 

@@ -110,8 +110,7 @@ torch::Tensor SFlowImpl::sample(const torch::Tensor& prev, const TextCondition& 
   VelocityField field = [&](const torch::Tensor& x, double t) {
     auto tb = torch::full({B}, t, x.options());
     torch::Tensor v;
-    // A time that reaches guided_until only up to rounding counts as past it.
-    if (guided && (t < o.guided_until - 1e-9 || !last_difference.defined())) {
+    if (guided && (o.guides_both_branches(t) || !last_difference.defined())) {
       auto both = denoiser->forward(torch::cat({x, x}), torch::cat({tb, tb}), prefix, level);
       auto vc = both.slice(0, 0, B), vu = both.slice(0, B, 2 * B);
       last_difference = vc - vu;

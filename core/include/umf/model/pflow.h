@@ -31,6 +31,9 @@ struct FlowSampleOptions {
   // path (in [0, 1]); later evaluations run the conditional branch alone and
   // add the guidance difference c - u last evaluated. 1: every evaluation guided.
   double guided_until = 1.0;
+  // Whether an evaluation at time t comes before guided_until; a time that
+  // reaches it only up to rounding counts as past it.
+  bool guides_both_branches(double t) const { return t < guided_until - 1e-9; }
   Integrator method = Integrator::kEuler;
   c10::optional<at::Generator> generator;
   // Called after every evaluation of the velocity field (progress; cancel by throwing).

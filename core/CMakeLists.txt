@@ -3,11 +3,13 @@
 # everything that does not need them.
 add_library(umf_core
   src/npy.cpp
+  src/tensor_file.cpp
   src/features.cpp
   src/motion_ops.cpp
   src/datasets.cpp
   src/caption_tags.cpp
   src/physics_check.cpp
+  src/motion_quality.cpp
   src/wordnet.cpp
   src/choreography/pose_controllers.cpp src/choreography/root_motion.cpp src/choreography/gait.cpp src/choreography/single_actions.cpp src/choreography/captions.cpp src/choreography/single_clips.cpp src/choreography/pair_interactions.cpp src/choreography/group_scenes.cpp src/choreography/corpus_writer.cpp
 )
@@ -37,6 +39,7 @@ add_library(umf_model
   src/model/flow_denoiser.cpp
   src/model/pflow.cpp
   src/model/sflow.cpp
+  src/model/module_weights.cpp
   src/model/model_file.cpp
   src/model/latent_stats.cpp
   src/model/trainer.cpp

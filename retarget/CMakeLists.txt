@@ -8,6 +8,7 @@ add_library(umf_retarget
   src/striped_threads.cpp
   src/bvh.cpp
   src/atomic_file.cpp
+  src/json_limits.cpp
   src/scene.cpp
   src/rig.cpp
   src/export.cpp

@@ -5,11 +5,21 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.h"
+#include "umf/eval/evaluator.h"
 #include "umf/model/model_file.h"
 #include "umf/model/vae_check.h"
 #include "number_checks.h"
 
 namespace umf::cli {
+
+namespace {
+nlohmann::json quality_json(const MotionQuality& q) {
+  return {{"skating_ratio", q.skating_ratio},        {"ankle_swing_m", q.ankle_swing_m},
+          {"ankle_gap_m", q.ankle_gap_m},            {"cadence_hz", q.cadence_hz},
+          {"foot_lift_m", q.foot_lift_m},            {"stance_foot_speed_m_s", q.stance_foot_speed_m_s},
+          {"body_speed_m_s", q.body_speed_m_s},      {"jerk_peak_ratio", q.jerk_peak_ratio}};
+}
+}  // namespace
 
 void add_model_commands(CLI::App& app) {
   CLI::App* model = app.add_subcommand("model", "Inspect or convert model files");
@@ -57,6 +67,9 @@ void add_model_commands(CLI::App& app) {
                           {"walking_clips", r.walking_clips},
                           {"ankle_lift_real_m", r.ankle_lift_real_m},
                           {"ankle_lift_decoded_m", r.ankle_lift_decoded_m},
+                          {"walking_real", quality_json(r.walking_real)},
+                          {"walking_decoded", quality_json(r.walking_decoded)},
+                          {"walking_decoded_noisy_latent", quality_json(r.walking_decoded_noisy)},
                           {"foot_contact_real", r.foot_contact_real},
                           {"foot_contact_decoded", r.foot_contact_decoded},
                           {"pair_clips", r.pair_clips},
@@ -80,6 +93,23 @@ void add_model_commands(CLI::App& app) {
     LoadedModel m = load_model(*in);
     save_model(*out, m.model, m.metadata, WeightPrecision::kFloat16);
     std::cout << "wrote " << *out << "\n";
+  });
+
+  auto legacy = std::make_shared<std::pair<std::string, std::string>>();
+  auto trusted = std::make_shared<bool>(false);
+  CLI::App* convert = model->add_subcommand(
+      "convert", "Rewrite an old (version 1-2) model or evaluator file, a TorchScript archive, in the current format; "
+                 "reading the archive runs the code it carries, so --trusted is required");
+  convert->add_option("--in", legacy->first, "Old model (.umf) or evaluator (.umfe) file")->required();
+  convert->add_option("--out", legacy->second, "File to write")->required();
+  convert->add_flag("--trusted", *trusted, "Confirm that the old file comes from a source you trust");
+  convert->callback([legacy, trusted]() {
+    if (!*trusted)
+      throw InvalidArgument("umf model convert: an old model file can run code when it is read; pass --trusted if you "
+                            "trust where " + legacy->first + " came from");
+    if (legacy->first.size() > 5 && legacy->first.substr(legacy->first.size() - 5) == ".umfe") convert_legacy_evaluator(legacy->first, legacy->second);
+    else convert_legacy_model(legacy->first, legacy->second);
+    std::cout << "wrote " << legacy->second << "\n";
   });
 }
 

@@ -1,6 +1,8 @@
 // The one-file model format: a save/load round trip reproduces outputs bit for
-// bit; missing, truncated, foreign and inconsistent files throw DataError
-// naming the path and the problem.
+// bit; missing, truncated, damaged, foreign and inconsistent files throw
+// DataError naming the path and the problem; old TorchScript archives are
+// never read except by the trusted converter, so their code never runs.
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 
@@ -10,6 +12,8 @@
 #include "model_test_util.h"
 #include "umf/core/error.h"
 #include "umf/model/model_file.h"
+#include "umf/model/module_weights.h"
+#include <torch/script.h>
 
 using namespace umf;
 namespace fs = std::filesystem;
@@ -51,6 +55,23 @@ struct ModelFileTest : ::testing::Test {
                                               {"training", nlohmann::json::object()}})
                                   .dump()));
     archive.save_to(path(name));
+    return path(name);
+  }
+  static nlohmann::json metadata_json(const UmfConfig& c, const ModelMetadata* given = nullptr) {
+    const ModelMetadata meta = given ? *given : metadata(test::tiny_config());
+    return {{"config", nlohmann::json(c)},
+            {"normalization", {{"mean", meta.stats.mean}, {"std", meta.stats.std}}},
+            {"vocabulary", meta.vocabulary.to_json()},
+            {"fps", 30.0},
+            {"trained", false},
+            {"training", nlohmann::json::object()}};
+  }
+  // A current (version 3) file with the weights of `model` and metadata
+  // claiming `config`, written past save_model's checks.
+  std::string write_current(UmfModel& model, const UmfConfig& config, const std::string& name,
+                            const ModelMetadata* meta = nullptr) const {
+    auto tensors = module_tensors(*model, TensorDtype::kFloat32);
+    write_tensor_file(path(name), "umf-model", 3, metadata_json(config, meta), tensors.entries);
     return path(name);
   }
   static void write_bytes(const std::string& p, const std::string& bytes) {
@@ -158,39 +179,109 @@ TEST_F(ModelFileTest, BadFilesThrowDataErrorNamingPathAndProblem) {
 
   write_bytes(path("text.umf"), "{\"this\": \"is json, not a model\"}\n");
   auto foreign = error_of([&] { load_model(path("text.umf")); });
-  EXPECT_NE(foreign.find("not a readable model archive"), std::string::npos) << foreign;
+  EXPECT_NE(foreign.find("not a UMF tensor file"), std::string::npos) << foreign;
 
-  // A valid torch archive that is not a UMF model.
-  torch::serialize::OutputArchive other;
-  torch::nn::Linear(3, 3)->save(other);
-  other.save_to(path("linear.pt"));
-  auto not_umf = error_of([&] { load_model(path("linear.pt")); });
-  EXPECT_NE(not_umf.find("not a UMF model file"), std::string::npos) << not_umf;
+  // A byte of one weight flipped: the tensor's checksum names it.
+  auto damaged = bytes;
+  damaged[damaged.size() - 3] = static_cast<char>(damaged[damaged.size() - 3] ^ 1);
+  write_bytes(path("damaged.umf"), damaged);
+  auto flipped = error_of([&] { load_model(path("damaged.umf")); });
+  EXPECT_NE(flipped.find("checksum mismatch"), std::string::npos) << flipped;
 
   // Weights of one size, metadata claiming another.
   auto bigger = c;
-  bigger.flow_width = 64;
-  write_archive(model, bigger, 1, "mixed.umf");
+  bigger.adapter_width = 2 * c.adapter_width;
+  write_current(model, bigger, "mixed.umf");
   auto mismatch = error_of([&] { load_model(path("mixed.umf")); });
-  EXPECT_NE(mismatch.find("weights do not match"), std::string::npos) << mismatch;
+  EXPECT_NE(mismatch.find("the configuration needs"), std::string::npos) << mismatch;
 
   EXPECT_NE(error_of([&] { load_model(dir.string()); }).find("not a file"), std::string::npos);
 }
 
-TEST_F(ModelFileTest, VersionOneFilesLoadWithEveryTextTokenInTheFlows) {
+TEST_F(ModelFileTest, ConfigurationsPastTheFileAreRefusedBeforeBuilding) {
+  auto c = test::tiny_config();
+  UmfModel model(c);
+  auto huge = c;
+  huge.vocab_size = 4'000'000;  // 4 M words x the text width: far more weights than the file holds
+  write_current(model, huge, "huge_vocab.umf");
+  const auto start = std::chrono::steady_clock::now();
+  auto vocab = error_of([&] { load_model(path("huge_vocab.umf")); });
+  EXPECT_NE(vocab.find("needs at least"), std::string::npos) << vocab;
+  // Refused from the header alone (building 4 M embeddings takes seconds).
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.0);
+  auto deep = c;
+  deep.vae_layers = 2001;
+  write_current(model, deep, "deep.umf");
+  auto layers = error_of([&] { load_model(path("deep.umf")); });
+  EXPECT_NE(layers.find("more than 256 layers"), std::string::npos) << layers;
+  // Zero or non-finite normalisation would turn every frame into inf or NaN.
+  auto zero_std = metadata(c);
+  zero_std.stats.std[5] = 0.0f;
+  write_current(model, c, "zero_std.umf", &zero_std);
+  auto stds = error_of([&] { load_model(path("zero_std.umf")); });
+  EXPECT_NE(stds.find("std is not positive"), std::string::npos) << stds;
+}
+
+TEST_F(ModelFileTest, ExtraOrMissingTensorsAreRefused) {
+  auto c = test::tiny_config();
+  UmfModel model(c);
+  auto tensors = module_tensors(*model, TensorDtype::kFloat32);
+  float stray = 1.0f;
+  auto extra = tensors.entries;
+  extra.push_back({"stray.weight", TensorDtype::kFloat32, {1}, &stray, 4});
+  write_tensor_file(path("extra.umf"), "umf-model", 3, metadata_json(c), extra);
+  auto e = error_of([&] { load_model(path("extra.umf")); });
+  EXPECT_NE(e.find("'stray.weight' belongs to no part"), std::string::npos) << e;
+  auto fewer = tensors.entries;
+  const std::string dropped = fewer.back().name;
+  fewer.pop_back();
+  write_tensor_file(path("fewer.umf"), "umf-model", 3, metadata_json(c), fewer);
+  auto m = error_of([&] { load_model(path("fewer.umf")); });
+  EXPECT_NE(m.find("'" + dropped + "' is missing"), std::string::npos) << m;
+}
+
+TEST_F(ModelFileTest, OldArchivesAreRefusedAndConvertOnlyOnRequest) {
   // A version 1 file: flows built with text tokens, no flow_text_tokens field.
   auto c = test::tiny_config();
   c.flow_text_tokens = true;
   UmfModel model(c);
   nlohmann::json config = c;
   config.erase("flow_text_tokens");
-  auto write_version = [&](int64_t version, const std::string& name) { return write_archive(model, config, version, name); };
-  auto loaded = load_model(write_version(1, "v1.umf"));
+  const auto old = write_archive(model, config, 1, "v1.umf");
+  auto refused = error_of([&] { load_model(old); });
+  EXPECT_NE(refused.find("can run code"), std::string::npos) << refused;
+  EXPECT_NE(refused.find("umf model convert --trusted"), std::string::npos) << refused;
+  convert_legacy_model(old, path("v3.umf"));
+  auto loaded = load_model(path("v3.umf"));
   EXPECT_TRUE(loaded.metadata.config.flow_text_tokens);
   EXPECT_TRUE(torch::equal(loaded.model->pflow->denoiser->prefix_pos, model->pflow->denoiser->prefix_pos));
-  // A file from a newer build says so.
-  auto newer = error_of([&] { load_model(write_version(99, "v99.umf")); });
-  EXPECT_NE(newer.find("newer than this build"), std::string::npos) << newer;
+  // An archive from a build newer than the old format is not an old model file.
+  EXPECT_THROW(convert_legacy_model(write_archive(model, config, 99, "v99.umf"), path("x.umf")), DataError);
+}
+
+TEST_F(ModelFileTest, AnArchiveCarryingCodeRunsNothing) {
+  // A TorchScript module whose __setstate__ overwrites a file of the user's
+  // when the archive is unpickled, as a hostile model file would.
+  const std::string target = path("users_file");
+  const std::string original(64, 'u');
+  write_bytes(target, original);
+  torch::jit::Module evil("Evil");
+  evil.register_attribute("x", c10::IntType::get(), c10::IValue(int64_t{1}));
+  evil.register_attribute("mapped", c10::TensorType::get(), torch::zeros({1}));
+  evil.define(
+      "def __getstate__(self) -> int:\n"
+      "    return self.x\n"
+      "def __setstate__(self, state: int) -> None:\n"
+      "    self.x = state\n"
+      "    self.mapped = torch.from_file('" + target + "', True, 16)\n"
+      "    self.mapped.fill_(1.0)\n");
+  evil.save(path("evil.umf"));
+  auto refused = error_of([&] { load_model(path("evil.umf")); });
+  EXPECT_NE(refused.find("can run code"), std::string::npos) << refused;
+  EXPECT_EQ(read_bytes(target), original) << "load_model ran the archive's code";
+  // The exploit is real: torch's own loader runs it.
+  torch::jit::load(path("evil.umf"));
+  EXPECT_NE(read_bytes(target), original);
 }
 
 TEST_F(ModelFileTest, SaveRejectsMetadataThatDoesNotFit) {

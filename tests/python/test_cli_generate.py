@@ -153,6 +153,31 @@ def test_missing_and_corrupt_model_exit_3(run_umf, model, tmp_path):
     assert not out.exists()
 
 
+def test_archives_that_can_carry_code_are_never_read(run_umf, model, tmp_path):
+    # An old model file is a zip (TorchScript) archive, whose code would run as it is read.
+    import zipfile
+    archive = tmp_path / "old.umf"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr("old/data.pkl", b"not read")
+    out = tmp_path / "x.json"
+    for args in (["model", "info", archive], ["generate", "--prompt", "walk", "--out", out, "--model", archive]):
+        result = run_umf(*args)
+        assert result.returncode == 3 and "can run code" in result.stderr and "old.umf" in result.stderr
+    assert not out.exists()
+    result = run_umf("model", "convert", "--in", archive, "--out", tmp_path / "new.umf")
+    assert result.returncode == 2 and "--trusted" in result.stderr
+    assert not (tmp_path / "new.umf").exists()
+
+
+def test_a_flipped_weight_byte_is_refused_by_name(run_umf, model, tmp_path):
+    damaged = bytearray(model.read_bytes())
+    damaged[-7] ^= 0x20
+    bad = tmp_path / "damaged.umf"
+    bad.write_bytes(bytes(damaged))
+    result = run_umf("model", "info", bad)
+    assert result.returncode == 3 and "checksum mismatch" in result.stderr and "damaged.umf" in result.stderr
+
+
 def test_unwritable_output_fails_before_work(run_umf, model, tmp_path):
     result = run_umf("generate", "--prompt", "walk", "--out", "/nonexistent-dir/x.json", "--model", model)
     assert result.returncode == 3 and "output folder does not exist" in result.stderr

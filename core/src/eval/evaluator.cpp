@@ -2,6 +2,8 @@
 #include "umf/eval/evaluator.h"
 
 #include <algorithm>
+#include <cmath>
+#include <filesystem>
 #include <cstdlib>
 #include <sstream>
 
@@ -9,6 +11,8 @@
 #include "umf/atomic_file.h"
 #include "umf/core/error.h"
 #include "umf/core/motion_ops.h"
+#include "umf/core/tensor_file.h"
+#include "umf/model/module_weights.h"
 #include "umf/model/text_encoder.h"
 #include "umf/retarget/skeleton.h"
 
@@ -20,7 +24,8 @@ namespace umf {
 namespace {
 
 constexpr const char* kFormat = "umf-evaluator";
-constexpr int64_t kVersion = 1;
+// Version 2 is the tensor file (umf/core/tensor_file.h); version 1 was a TorchScript archive.
+constexpr int64_t kVersion = 2;
 
 #define UMF_EVALUATOR_CONFIG_FIELDS(X)                                                                  \
   X(fps) X(max_frames) X(frame_patch) X(max_people) X(width) X(motion_layers) X(text_layers) X(heads) \
@@ -142,20 +147,61 @@ torch::Tensor evaluator_text_ids(const Vocabulary& vocabulary, const std::vector
   return batch_token_ids(ids);
 }
 
+static void check_evaluator_config(const EvaluatorConfig& c) {
+  auto require = [](bool ok, const char* what) {
+    if (!ok) throw InvalidArgument(std::string("evaluator configuration: ") + what);
+  };
+  require(std::isfinite(c.fps) && c.fps > 0.0f && c.fps <= 1000.0f, "fps must lie in (0, 1000]");
+  require(c.max_frames >= 1 && c.max_frames <= 100000, "max_frames must lie in [1, 100000]");
+  require(c.frame_patch >= 1 && c.frame_patch <= 64, "frame_patch must lie in [1, 64]");
+  require(c.max_people >= 1 && c.max_people <= 16, "max_people must lie in [1, 16]");
+  require(c.heads >= 1 && c.width >= c.heads && c.width <= 8192 && c.width % c.heads == 0,
+          "width must be a multiple of heads, at most 8192");
+  require(c.ff >= 1 && c.ff <= 65536 && c.embed_dim >= 1 && c.embed_dim <= 8192, "ff or embed_dim out of range");
+  require(c.motion_layers >= 1 && c.motion_layers <= 256 && c.text_layers >= 1 && c.text_layers <= 256,
+          "layers must lie in [1, 256]");
+  require(c.text_max_len >= 2 && c.text_max_len <= 4096, "text_max_len must lie in [2, 4096]");
+  require(c.vocab_size >= 0 && c.vocab_size <= 4000000, "vocab_size must lie in [0, 4 M]");
+}
+
 void save_evaluator(const std::string& path, EvaluatorNet& net, const Vocabulary& vocabulary,
                     const nlohmann::json& training) {
-  torch::serialize::OutputArchive archive;
-  net->save(archive);
   nlohmann::json meta = {{"config", net->config}, {"vocabulary", vocabulary.to_json()}, {"training", training}};
-  archive.write("umf_evaluator_format", c10::IValue(std::string(kFormat)));
-  archive.write("umf_evaluator_version", c10::IValue(kVersion));
-  archive.write("umf_evaluator_metadata", c10::IValue(meta.dump()));
-  std::ostringstream bytes;
-  archive.save_to(bytes);
-  write_file_atomic(path, bytes.str());
+  ModuleTensors tensors = module_tensors(*net, TensorDtype::kFloat32);
+  write_tensor_file(path, kFormat, kVersion, meta, tensors.entries);
 }
 
 LoadedEvaluator load_evaluator(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) throw DataError(path, "evaluator file does not exist");
+  if (!TensorFile::has_magic(path))
+    throw DataError(path, "not a current UMF evaluator file (an old version-1 file is a TorchScript archive, which can "
+                          "run code when it is loaded; if you trust it, convert it once with "
+                          "`umf model convert --trusted --in OLD.umfe --out NEW.umfe`)");
+  const TensorFile file = TensorFile::open(path, kFormat);
+  if (file.version() != kVersion) throw DataError(path, "unsupported evaluator file version");
+  LoadedEvaluator out;
+  EvaluatorConfig config;
+  try {
+    const auto& meta = file.metadata();
+    config = meta.at("config").get<EvaluatorConfig>();
+    check_evaluator_config(config);
+    out.vocabulary = Vocabulary::from_json(meta.at("vocabulary"));
+    out.training = meta.value("training", nlohmann::json::object());
+  } catch (const std::exception& e) {
+    throw DataError(path, std::string("malformed evaluator metadata: ") + e.what());
+  }
+  int64_t stored = 0;
+  for (const auto& [name, record] : file.tensors()) stored += record.numel();
+  const int64_t words = int64_t{config.vocab_size} * config.width;
+  if (stored < words) throw DataError(path, "the file holds fewer weights than its vocabulary's embedding needs");
+  out.net = EvaluatorNet(config);
+  load_module_tensors(*out.net, file);
+  out.net->eval();
+  return out;
+}
+
+// The version-1 reader: a TorchScript archive, whose code runs as it is read.
+LoadedEvaluator load_legacy_evaluator(const std::string& path) {
   torch::serialize::InputArchive archive;
   try {
     archive.load_from(path);
@@ -185,6 +231,11 @@ LoadedEvaluator load_evaluator(const std::string& path) {
   }
   out.net->eval();
   return out;
+}
+
+void convert_legacy_evaluator(const std::string& in, const std::string& out) {
+  LoadedEvaluator e = load_legacy_evaluator(in);
+  save_evaluator(out, e.net, e.vocabulary, e.training);
 }
 
 namespace {

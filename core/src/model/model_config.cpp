@@ -8,7 +8,7 @@ namespace umf {
 
 // Every serialised field, in one list, so that writing and reading cannot drift apart.
 #define UMF_CONFIG_FIELDS(X)                                                              \
-  X(feature_dim) X(fps) X(max_frames) X(vae_hidden) X(vae_layers) X(vae_heads) X(vae_ff)  \
+  X(feature_dim) X(fps) X(max_frames) X(root_relative_positions) X(vae_hidden) X(vae_layers) X(vae_heads) X(vae_ff)  \
   X(vae_norm_first) X(vae_dropout) X(vae_frame_patch) X(latent_tokens) X(latent_dim) X(lambda_kl)            \
   X(lambda_velocity) X(lambda_foot) X(lambda_bone) X(lambda_pose) X(vocab_size) X(text_width)            \
   X(text_layers) X(text_heads) X(text_ff) X(text_max_len) X(flow_width) X(pflow_layers)   \
@@ -35,6 +35,7 @@ void from_json(const nlohmann::json& j, UmfConfig& c) {
   if (filled.is_object() && !filled.contains("sflow_group_token")) filled["sflow_group_token"] = false;
   if (filled.is_object() && !filled.contains("sflow_group_start_noise")) filled["sflow_group_start_noise"] = 0.0;
   if (filled.is_object() && !filled.contains("sflow_group_token_scene")) filled["sflow_group_token_scene"] = false;
+  if (filled.is_object() && !filled.contains("root_relative_positions")) filled["root_relative_positions"] = false;
 #define UMF_READ(f) filled.at(#f).get_to(c.f);
   UMF_CONFIG_FIELDS(UMF_READ)
 #undef UMF_READ
@@ -82,6 +83,31 @@ void UmfConfig::validate() const {
   for (int s : pflow_steps) require(s >= 1, "every pyramid stage needs at least one step");
   require(sflow_steps >= 1, "sflow_steps must be at least 1");
   require(text_dropout >= 0.0 && text_dropout < 1.0, "text_dropout must lie in [0, 1)");
+  check_limits();
+}
+
+void UmfConfig::check_limits() const {
+  // Far past any model this project trains, near enough that a hostile file
+  // cannot make the loader build terabytes of weights.
+  for (int w : {vae_hidden, text_width, flow_width, adapter_width}) require(w <= 8192, "a width above 8192");
+  for (int f : {vae_ff, text_ff, flow_ff}) require(f <= 65536, "a feed-forward width above 65536");
+  for (int l : {vae_layers, text_layers, pflow_layers, sflow_layers, adapter_layers})
+    require(l <= 256, "more than 256 layers in one stack");
+  require(feature_dim <= 4096 && latent_tokens <= 4096 && latent_dim <= 8192, "a feature or latent size above 4096");
+  require(vocab_size <= 4'000'000 && text_max_len <= 4096, "a vocabulary above 4 M words or a text above 4096 tokens");
+  require(max_frames <= 100000 && max_agents <= 1024 && num_datasets <= 64, "frames, agents or data sets past the limits");
+  require(pyramid_stages <= 8 && sflow_steps <= 100000, "more than 8 pyramid stages or 100,000 steps");
+  for (int s : pflow_steps) require(s <= 100000, "more than 100,000 steps in a pyramid stage");
+  require(std::isfinite(fps) && fps <= 1000.0f, "fps above 1000");
+  require(std::isfinite(guidance) && std::fabs(guidance) <= 100.0, "guidance beyond 100");
+}
+
+int64_t UmfConfig::min_parameters() const {
+  auto stack = [](int64_t layers, int64_t width, int64_t ff) { return layers * (4 * width * width + 2 * width * ff); };
+  int64_t n = int64_t{vocab_size} * text_width + stack(text_layers, text_width, text_ff);
+  n += stack(vae_layers, vae_hidden, vae_ff) + stack(pflow_layers, flow_width, flow_ff);
+  if (!sflow_share_pflow) n += stack(sflow_layers, flow_width, flow_ff);
+  return n;
 }
 
 UmfConfig UmfConfig::default_small() {
@@ -91,6 +117,10 @@ UmfConfig UmfConfig::default_small() {
   c.fps = 20.0f;
   c.max_frames = 200;
   c.vae_frame_patch = 4;
+  // In the global layout the VAE decoded walks with the legs together and the
+  // stance foot gliding (ankle swing 0.04 m against 0.47 m real, `umf model
+  // vae-check`): the swing was a small share of the normalised variance.
+  c.root_relative_positions = true;
   // A lighter context-reconstruction term lets the reaction path dominate:
   // with 1.0 each further person landed closer to the earlier ones
   // (docs/RESULTS.md, "A lower lambda_recon places people better").

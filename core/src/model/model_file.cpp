@@ -1,17 +1,24 @@
 #include "umf/model/model_file.h"
 
+#include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "umf/core/error.h"
 #include "umf/core/npy.h"
+#include "umf/core/tensor_file.h"
+#include "umf/model/module_weights.h"
 
 namespace umf {
 
 namespace {
 constexpr const char* kFormat = "umf-model";
-// Version 2 added UmfConfig::flow_text_tokens; version 1 files read as true.
-constexpr int64_t kVersion = 2;
+// Version 3 is the tensor file (umf/core/tensor_file.h). Versions 1 and 2 were
+// TorchScript archives, read only by the trusted converter (version 2 added
+// UmfConfig::flow_text_tokens; version 1 files read as true).
+constexpr int64_t kVersion = 3;
+constexpr int64_t kLegacyVersion = 2;
 constexpr int64_t kOldestVersion = 1;
 
 void check_metadata(const UmfModelImpl& model, const ModelMetadata& m) {
@@ -49,6 +56,32 @@ UmfModelImpl::UmfModelImpl(const UmfConfig& c) : config(c) {
   sflow = register_module("sflow", SFlow(c, c.sflow_share_pflow ? pflow->denoiser : FlowDenoiser(nullptr)));
 }
 
+namespace {
+bool is_zip_archive(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char head[4] = {};
+  return in.read(head, 4) && head[0] == 'P' && head[1] == 'K' && head[2] == 3 && head[3] == 4;
+}
+
+void check_stats(const NormalizationStats& stats) {
+  for (size_t i = 0; i < stats.mean.size(); ++i)
+    if (!std::isfinite(stats.mean[i]) || !std::isfinite(stats.std[i]) || !(stats.std[i] > 0.0f))
+      throw InvalidArgument("normalisation statistic " + std::to_string(i) + " is not finite or its std is not positive");
+}
+
+ModelMetadata metadata_from_json(const nlohmann::json& meta) {
+  ModelMetadata m;
+  m.config = meta.at("config").get<UmfConfig>();
+  m.config.validate();
+  m.stats.mean = meta.at("normalization").at("mean").get<std::vector<float>>();
+  m.stats.std = meta.at("normalization").at("std").get<std::vector<float>>();
+  m.vocabulary = Vocabulary::from_json(meta.at("vocabulary"));
+  m.trained = meta.at("trained").get<bool>();
+  m.training = meta.at("training");
+  return m;
+}
+}  // namespace
+
 void save_model(const std::string& path, UmfModel& model, const ModelMetadata& m, WeightPrecision precision) {
   check_metadata(*model, m);
   nlohmann::json meta = {{"config", m.config},
@@ -57,19 +90,58 @@ void save_model(const std::string& path, UmfModel& model, const ModelMetadata& m
                          {"fps", m.config.fps},
                          {"trained", m.trained},
                          {"training", m.training}};
-  meta["weights"] = precision == WeightPrecision::kFloat16 ? "float16" : "float32";
-  torch::serialize::OutputArchive archive;
-  if (precision == WeightPrecision::kFloat16) save_half(*model, archive);
-  else model->save(archive);
-  archive.write("umf_format", c10::IValue(std::string(kFormat)));
-  archive.write("umf_version", c10::IValue(kVersion));
-  archive.write("umf_metadata", c10::IValue(meta.dump()));
-  std::ostringstream bytes;
-  archive.save_to(bytes);
-  write_file_atomic(path, bytes.str());
+  const bool half = precision == WeightPrecision::kFloat16;
+  meta["weights"] = half ? "float16" : "float32";
+  ModuleTensors tensors = module_tensors(*model, half ? TensorDtype::kFloat16 : TensorDtype::kFloat32);
+  write_tensor_file(path, kFormat, kVersion, meta, tensors.entries);
 }
 
 LoadedModel load_model(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw DataError(path, "model file does not exist");
+  if (!std::filesystem::is_regular_file(path)) throw DataError(path, "model path is not a file");
+  if (is_zip_archive(path))
+    throw DataError(path, "an old (version 1-2) model file: a TorchScript archive, which can run code when it is "
+                          "loaded, so it is not read. If you trust where it came from, convert it once with "
+                          "`umf model convert --trusted --in OLD --out NEW`");
+  const TensorFile file = TensorFile::open(path, kFormat);
+  if (file.version() != kVersion)
+    throw DataError(path, "model file version " + std::to_string(file.version()) + " is not the version this build reads (" +
+                              std::to_string(kVersion) + ")");
+  LoadedModel out;
+  try {
+    out.metadata = metadata_from_json(file.metadata());
+    check_stats(out.metadata.stats);
+  } catch (const nlohmann::json::exception& e) {
+    throw DataError(path, std::string("malformed model metadata: ") + e.what());
+  } catch (const InvalidArgument& e) {
+    throw DataError(path, std::string("malformed model metadata: ") + e.what());
+  }
+  int64_t stored = 0;
+  for (const auto& [name, record] : file.tensors()) stored += record.numel();
+  if (stored < out.metadata.config.min_parameters())
+    throw DataError(path, "its configuration needs at least " + std::to_string(out.metadata.config.min_parameters()) +
+                              " weights, the file holds " + std::to_string(stored));
+  try {
+    out.model = UmfModel(out.metadata.config);
+    check_metadata(*out.model, out.metadata);
+  } catch (const InvalidArgument& e) {
+    throw DataError(path, std::string("inconsistent model metadata: ") + e.what());
+  }
+  load_module_tensors(*out.model, file);
+  out.model->eval();
+  return out;
+}
+
+// The version 1-2 reader: runs the archive's code (trusted files only).
+LoadedModel load_legacy_model(const std::string& path, WeightPrecision* stored);
+
+void convert_legacy_model(const std::string& in, const std::string& out) {
+  WeightPrecision stored = WeightPrecision::kFloat32;
+  LoadedModel m = load_legacy_model(in, &stored);
+  save_model(out, m.model, m.metadata, stored);
+}
+
+LoadedModel load_legacy_model(const std::string& path, WeightPrecision* stored) {
   if (!std::filesystem::exists(path)) throw DataError(path, "model file does not exist");
   if (!std::filesystem::is_regular_file(path)) throw DataError(path, "model path is not a file");
   torch::serialize::InputArchive archive;
@@ -83,9 +155,9 @@ LoadedModel load_model(const std::string& path) {
     throw DataError(path, "not a UMF model file (no umf_format entry)");
   if (!archive.try_read("umf_version", version) || !version.isInt())
     throw DataError(path, "unsupported UMF model file version");
-  if (version.toInt() > kVersion)
-    throw DataError(path, "model file version " + std::to_string(version.toInt()) + " is newer than this build reads (" +
-                              std::to_string(kOldestVersion) + " to " + std::to_string(kVersion) + "): update umf");
+  if (version.toInt() > kLegacyVersion)
+    throw DataError(path, "archive version " + std::to_string(version.toInt()) + " is not an old model file (" +
+                              std::to_string(kOldestVersion) + " to " + std::to_string(kLegacyVersion) + ")");
   if (version.toInt() < kOldestVersion) throw DataError(path, "unsupported UMF model file version");
   if (!archive.try_read("umf_metadata", meta_value) || !meta_value.isString())
     throw DataError(path, "model file has no metadata");
@@ -101,6 +173,7 @@ LoadedModel load_model(const std::string& path) {
     out.metadata.trained = meta.at("trained").get<bool>();
     out.metadata.training = meta.at("training");
     half = meta.value("weights", std::string("float32")) == "float16";
+    if (stored) *stored = half ? WeightPrecision::kFloat16 : WeightPrecision::kFloat32;
   } catch (const nlohmann::json::exception& e) {
     throw DataError(path, std::string("malformed model metadata: ") + e.what());
   } catch (const InvalidArgument& e) {

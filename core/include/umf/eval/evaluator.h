@@ -69,6 +69,11 @@ class MotionEvaluator {
 // repository's samples/models/umf-evaluator.umfe.
 std::string default_evaluator_path();
 
+// Rewrites an old (version 1) evaluator file, a TorchScript archive, in the
+// current tensor-file format. Reading the archive runs the code it carries:
+// only for files whose origin the user trusts.
+void convert_legacy_evaluator(const std::string& in, const std::string& out);
+
 struct EvaluatorTrainOptions {
   // Corpus folders (humanml3d/ and interhuman/ inside) or data-set folders.
   std::vector<std::string> data;

@@ -6,6 +6,7 @@
 // Torch-free: the CLI and the loaders may include it without pulling libtorch.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,11 @@ struct UmfConfig {
   int feature_dim = 262;      // InterHuman per-person layout
   float fps = 30.0f;
   int max_frames = 300;       // longest clip the positional encodings cover
+  // true: the VAE reads and writes each person's rows in the root-relative
+  // view (umf/core/features.h, to_root_relative), where a leg's swing around
+  // the pelvis is not drowned by metres of travel; the 262-d rows in and out
+  // of the model stay global. false in files written before this field.
+  bool root_relative_positions = false;
 
   // ---- motion VAE (skip transformer, multi-token latent, latent adapter)
   int vae_hidden = 256;
@@ -96,8 +102,14 @@ struct UmfConfig {
 
   // Side of the latent token grid (4 for p = 16).
   int grid_side() const;
-  // Throws InvalidArgument naming the first inconsistent field.
+  // Throws InvalidArgument naming the first inconsistent field, or a size
+  // past the sane limits of check_limits().
   void validate() const;
+  void check_limits() const;
+  // A lower bound on the parameters the configuration builds (the weight
+  // matrices of its transformer stacks and the word embedding): a model file
+  // holding fewer is refused before anything is built.
+  int64_t min_parameters() const;
 
   // Sized so that all stages train on 2 CPU cores in under 2 hours.
   static UmfConfig default_small();

@@ -1,9 +1,10 @@
 // The whole UMF model (text encoder, VAE, P-Flow, S-Flow) and its one-file
-// format: a torch::serialize archive holding every weight under its module
-// name, plus "umf_format" (the format name and version) and "umf_metadata", a
-// JSON string with the configuration, the normalisation statistics, the
-// vocabulary, fps and training metadata. Loading builds the modules from the
-// stored configuration, so small and paper-sized models load the same way.
+// format, version 3: a tensor file (umf/core/tensor_file.h, data only, never
+// code) of format "umf-model" holding every weight under its module name, and
+// as metadata the configuration, the normalisation statistics, the
+// vocabulary, fps and training metadata. Loading checks the configuration
+// against sane limits and the file's size, then builds the modules from it,
+// so small and paper-sized models load the same way.
 #pragma once
 
 #include <string>
@@ -57,7 +58,14 @@ void save_model(const std::string& path, UmfModel& model, const ModelMetadata& m
                 WeightPrecision precision = WeightPrecision::kFloat32);
 
 // Throws DataError naming the path and the problem for a missing, truncated,
-// foreign or inconsistent file.
+// damaged (checksum), foreign or inconsistent file, and for an old (version
+// 1-2) TorchScript archive, which is never read here because loading one
+// runs the code it carries.
 LoadedModel load_model(const std::string& path);
+
+// Reads an old TorchScript-archive model file (versions 1-2) and writes it
+// as a version-3 file at the same precision. Loading such an archive runs
+// the code stored in it: only for files whose origin the user trusts.
+void convert_legacy_model(const std::string& in, const std::string& out);
 
 }  // namespace umf

@@ -3,6 +3,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings.h"
+#include "umf/core/motion_quality.h"
 #include "umf/error.h"
 #include "umf/retarget/scene.h"
 #include "umf/retarget/skeleton.h"
@@ -127,6 +128,31 @@ Scene make_scene(const FloatArray& positions, float fps, const std::optional<Flo
   return s;
 }
 
+// positions: [frames, 22, 3] -> the figures of umf/core/motion_quality.h as a dict.
+py::dict motion_quality(const FloatArray& positions, float fps) {
+  if (positions.ndim() != 3 || positions.shape(1) != kNumJoints || positions.shape(2) != 3)
+    throw InvalidArgument("motion_quality: positions must have shape [frames, 22, 3]");
+  JointMotion motion;
+  motion.fps = fps;
+  auto r = positions.unchecked<3>();
+  motion.frames.resize(positions.shape(0));
+  for (py::ssize_t t = 0; t < positions.shape(0); ++t)
+    for (int j = 0; j < kNumJoints; ++j) motion.frames[t][j] = {r(t, j, 0), r(t, j, 1), r(t, j, 2)};
+  const MotionQuality q = measure_motion_quality(motion);
+  py::dict d;
+  d["skating_ratio"] = q.skating_ratio;
+  d["ankle_swing_m"] = q.ankle_swing_m;
+  d["ankle_gap_m"] = q.ankle_gap_m;
+  d["cadence_hz"] = q.cadence_hz;
+  d["foot_lift_m"] = q.foot_lift_m;
+  d["stance_foot_speed_m_s"] = q.stance_foot_speed_m_s;
+  d["body_speed_m_s"] = q.body_speed_m_s;
+  d["travel_m"] = q.travel_m;
+  d["jerk_peak_ratio"] = q.jerk_peak_ratio;
+  d["jerk_peak_frame"] = q.jerk_peak_frame;
+  return d;
+}
+
 }  // namespace
 
 void bind_scene(py::module_& m) {
@@ -166,6 +192,11 @@ void bind_scene(py::module_& m) {
                " fps=" + std::to_string(s.fps) + ">";
       });
 
+  m.def("motion_quality", &motion_quality,
+        "How one person's motion looks, from joint positions alone (the same for real and generated): "
+        "skating_ratio, ankle_swing_m, ankle_gap_m, cadence_hz, foot_lift_m, stance_foot_speed_m_s, "
+        "body_speed_m_s, travel_m, jerk_peak_ratio, jerk_peak_frame.",
+        py::arg("positions"), py::arg("fps"));
   m.def("read_scene_json", &read_scene_json, "Reads a scene file written by write_scene_json or `umf generate`.",
         py::arg("path"), py::call_guard<py::gil_scoped_release>());
   m.def("write_scene_json", [](const Scene& s, const std::string& path) { write_scene_json(path, s); },

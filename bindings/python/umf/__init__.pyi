@@ -115,6 +115,10 @@ def export_scene(scene: Scene, path: Union[str, PathLike], rig: RigLike = None, 
                  smoothing: float = 0.5) -> List[str]:
     """Writes .json, .bvh (one file per agent when several), .fbx, .gltf or .glb; returns the files written."""
 
+def motion_quality(positions: np.ndarray, fps: float) -> Dict[str, float]:
+    """How one person's motion [frames, 22, 3] looks, from joint positions alone: skating_ratio, ankle_swing_m,
+    ankle_gap_m, cadence_hz, foot_lift_m, stance_foot_speed_m_s, body_speed_m_s, travel_m, jerk_peak_ratio,
+    jerk_peak_frame."""
 def read_scene_json(path: str) -> Scene: ...
 def write_scene_json(scene: Scene, path: str) -> None: ...
 def read_rig(path: str) -> Dict[str, Any]:

@@ -59,6 +59,18 @@ torch::Tensor right_wrists_distance(const torch::Tensor& a, const torch::Tensor&
 torch::Tensor pelvis_distance(const torch::Tensor& a, const torch::Tensor& b) {
   return (a.select(2, 0) - b.select(2, 0)).norm(2, -1)[0];
 }
+
+// pos: [1, T, 22, 3] -> its motion quality
+MotionQuality quality_of(const torch::Tensor& pos, float fps) {
+  auto p = pos[0].contiguous();
+  auto a = p.accessor<float, 3>();
+  JointMotion m;
+  m.fps = fps;
+  m.frames.resize(p.size(0));
+  for (int64_t t = 0; t < p.size(0); ++t)
+    for (int j = 0; j < kNumJoints; ++j) m.frames[t][j] = {a[t][j][0], a[t][j][1], a[t][j][2]};
+  return measure_motion_quality(m);
+}
 }  // namespace
 
 VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o) {
@@ -74,11 +86,13 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
   load.max_seconds = static_cast<float>(m.metadata.config.max_frames) / m.metadata.config.fps;
   auto clips = load_dataset(o.data, load);
   if (clips.empty()) throw InvalidArgument("no clips in split '" + o.split + "' of " + o.data);
-  FeatureNorm norm = FeatureNorm::from(m.metadata.stats);
+  FeatureNorm norm = FeatureNorm::from(m.metadata.stats, m.metadata.config.root_relative_positions);
   auto mean_frame = norm.mean.view({1, 1, -1});
 
   VaeCheckReport r;
   torch::Tensor previous_mu;
+  std::vector<MotionQuality> walking_real, walking_decoded, walking_noisy;
+  auto noise = at::make_generator<at::CPUGeneratorImpl>(7);
   // One person's first T frames -> {features, reconstruction, latent mean}
   struct Reconstruction {
     torch::Tensor real, decoded, mu;
@@ -125,6 +139,11 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
       r.ankle_lift_decoded_m += ankle_lift(p);
       r.foot_contact_real += contact_share(x);
       r.foot_contact_decoded += contact_share(decoded);
+      const float fps = m.metadata.config.fps;
+      walking_real.push_back(quality_of(q, fps));
+      walking_decoded.push_back(quality_of(p, fps));
+      auto noisy = mu + 0.25 * mu.std() * torch::randn(mu.sizes(), noise);
+      walking_noisy.push_back(quality_of(positions(norm.denormalize_in_place(m.model->vae->decode(noisy, T))), fps));
     }
     if (clip.people.size() >= 2) {
       const Reconstruction second = reconstruct(clip.people[1], T);
@@ -162,6 +181,9 @@ VaeCheckReport check_vae(const std::string& model_path, const VaeCheckOptions& o
     r.pelvis_rise_real_m /= r.pelvis_rise_clips;
     r.pelvis_rise_decoded_m /= r.pelvis_rise_clips;
   }
+  r.walking_real = summarize_motion_quality(walking_real).mean;
+  r.walking_decoded = summarize_motion_quality(walking_decoded).mean;
+  r.walking_decoded_noisy = summarize_motion_quality(walking_noisy).mean;
   if (r.walking_clips > 0)
     for (double* v : {&r.ankle_lift_real_m, &r.ankle_lift_decoded_m, &r.foot_contact_real, &r.foot_contact_decoded})
       *v /= r.walking_clips;

@@ -6,6 +6,8 @@
 
 #include <string>
 
+#include "umf/core/motion_quality.h"
+
 namespace umf {
 
 struct VaeCheckOptions {
@@ -40,6 +42,11 @@ struct VaeCheckReport {
   int walking_clips = 0;
   double ankle_lift_real_m = 0.0, ankle_lift_decoded_m = 0.0;
   double foot_contact_real = 0.0, foot_contact_decoded = 0.0;
+  // The same walking clips through umf/core/motion_quality.h, from positions:
+  // real, decoded from the encoder's latent, and decoded from that latent
+  // moved by noise of a quarter of its own spread (what a flow's small errors
+  // do to the steps).
+  MotionQuality walking_real, walking_decoded, walking_decoded_noisy;
   // Pairs (clips of two or more people; the first two, each encoded alone):
   // mean error of the distance between their pelvises, and the clips whose
   // right wrists come within 15 cm of each other (handshakes, pulls, passes)

@@ -162,6 +162,26 @@ FloatArray humanml3d_features(const JointMotion& motion) {
   return out;
 }
 
+namespace {
+// sign +1: from the global layout to the root-relative view; -1: back.
+void shift_by_pelvis(FloatArray& f, float sign) {
+  if (f.row_size() != kFeatureDim) throw InvalidArgument("root-relative features need 262-d rows");
+  for (int64_t t = 0; t < f.rows(); ++t) {
+    float* row = f.row(t);
+    for (int offset : {kPositionsOffset, kVelocitiesOffset}) {
+      const float x = row[offset], z = row[offset + 2];
+      for (int j = 1; j < kNumJoints; ++j) {
+        row[offset + 3 * j] -= sign * x;
+        row[offset + 3 * j + 2] -= sign * z;
+      }
+    }
+  }
+}
+}  // namespace
+
+void to_root_relative(FloatArray& f) { shift_by_pelvis(f, 1.0f); }
+void from_root_relative(FloatArray& f) { shift_by_pelvis(f, -1.0f); }
+
 void NormalizationStats::normalize(FloatArray& f) const {
   const int64_t d = f.row_size();
   if (static_cast<int64_t>(mean.size()) != d) throw InvalidArgument("normalisation statistics do not match the features");

@@ -86,6 +86,32 @@ TEST_F(TextEncoderTest, DropReplacesWithTheLearnedEmptyPrompt) {
   EXPECT_FALSE(pair.valid[2][1].item<bool>());
 }
 
+TEST(FeatureNorm, RootRelativeNormalisationIsTheFloatPathAndInverts) {
+  torch::manual_seed(4);
+  NormalizationStats stats;
+  for (int i = 0; i < kFeatureDim; ++i) {
+    stats.mean.push_back(0.1f * (i % 7));
+    stats.std.push_back(0.5f + 0.01f * (i % 13));
+  }
+  auto x = torch::randn({2, 9, kFeatureDim}) * 3.0;
+  const FeatureNorm norm = FeatureNorm::from(stats, true);
+  // The same numbers as the data path: to_root_relative, then per-dimension scaling.
+  FloatArray rows;
+  rows.shape = {9, kFeatureDim};
+  auto first = x[0].contiguous();
+  rows.data.assign(first.data_ptr<float>(), first.data_ptr<float>() + first.numel());
+  to_root_relative(rows);
+  stats.normalize(rows);
+  auto expected = torch::from_blob(rows.data.data(), {9, kFeatureDim});
+  auto y = norm.normalize(x);
+  EXPECT_LT((y[0] - expected).abs().max().item<float>(), 1e-4f);
+  EXPECT_LT((norm.denormalize(y) - x).abs().max().item<float>(), 1e-4f);
+  EXPECT_TRUE(torch::allclose(norm.denormalize_in_place(y.clone()), norm.denormalize(y)));
+  // The global layout is plain scaling.
+  const FeatureNorm global = FeatureNorm::from(stats);
+  EXPECT_TRUE(torch::allclose(global.normalize(x), (x - global.mean) / global.std));
+}
+
 TEST_F(MotionVaeTest, ShapesAndPaddingInvariance) {
   auto c = tiny_config();
   MotionVae vae(c);

@@ -147,6 +147,37 @@ TEST(Features, LayoutVelocitiesAndRotationsMatchDefinitions) {
   EXPECT_EQ(back.num_frames(), 39);
 }
 
+TEST(Features, RootRelativeViewTakesOutTravelAndInvertsExactly) {
+  RotationMotion m = random_motion(40, 6);
+  FloatArray f = features_from_rotations(m);
+  FloatArray rel = f;
+  to_root_relative(rel);
+  JointMotion p = forward_kinematics(m);
+  for (int t = 0; t < 39; ++t) {
+    const float* row = rel.row(t);
+    EXPECT_FLOAT_EQ(row[0], p.frames[t][0].x);  // the pelvis keeps its place
+    for (int j = 1; j < kNumJoints; ++j) {
+      EXPECT_NEAR(row[3 * j], p.frames[t][j].x - p.frames[t][0].x, 1e-5f);
+      EXPECT_FLOAT_EQ(row[3 * j + 1], p.frames[t][j].y);  // heights stay
+      EXPECT_NEAR(row[3 * j + 2], p.frames[t][j].z - p.frames[t][0].z, 1e-5f);
+      const float pelvis_vz = p.frames[t + 1][0].z - p.frames[t][0].z;
+      EXPECT_NEAR(row[kVelocitiesOffset + 3 * j + 2], p.frames[t + 1][j].z - p.frames[t][j].z - pelvis_vz, 1e-5f);
+    }
+    for (int k = kRotationsOffset; k < kFeatureDim; ++k) EXPECT_EQ(row[k], f.row(t)[k]);
+  }
+  from_root_relative(rel);
+  for (size_t i = 0; i < f.data.size(); ++i) EXPECT_NEAR(rel.data[i], f.data[i], 1e-5f);
+  // A person carried 5 m further is the same person in this view, but for the pelvis.
+  FloatArray moved = f;
+  for (int64_t t = 0; t < moved.rows(); ++t)
+    for (int j = 0; j < kNumJoints; ++j) moved.row(t)[3 * j] += 5.0f;
+  to_root_relative(moved);
+  FloatArray here = f;
+  to_root_relative(here);
+  for (int64_t t = 0; t < moved.rows(); ++t)
+    for (int k = 3; k < kFeatureDim; ++k) EXPECT_NEAR(moved.row(t)[k], here.row(t)[k], 1e-5f);
+}
+
 TEST(Features, ContactsFollowTheInterHumanRule) {
   // A standing body with the left foot still and the right foot lifted and moving.
   Skeleton s = smpl_reference_skeleton();

@@ -132,7 +132,7 @@ TEST_F(TrainerTest, VaeLatentCarriesTheClip) {
   load.split = "train";
   load.fps = m.metadata.config.fps;
   auto clips = load_dataset((root / "corpus" / "humanml3d").string(), load);
-  FeatureNorm norm = FeatureNorm::from(m.metadata.stats);
+  FeatureNorm norm = FeatureNorm::from(m.metadata.stats, m.metadata.config.root_relative_positions);
   const int64_t T = 60;
   std::vector<torch::Tensor> xs;
   for (auto& c : clips)

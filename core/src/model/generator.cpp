@@ -149,7 +149,7 @@ class ModelGenerator : public Generator {
     stage = "decode";
     tick();
     auto z = latents_.denormalize(torch::stack(generated, 1));  // [B, N, p, r]
-    const FeatureNorm norm = FeatureNorm::from(m_.metadata.stats);
+    const FeatureNorm norm = FeatureNorm::from(m_.metadata.stats, m_.metadata.config.root_relative_positions);
     std::vector<Scene> scenes(batch.size());
     // Scenes of one length decode together.
     std::vector<bool> decoded_scene(batch.size(), false);

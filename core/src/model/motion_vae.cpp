@@ -7,10 +7,50 @@
 
 namespace umf {
 
-FeatureNorm FeatureNorm::from(const NormalizationStats& stats) {
+namespace {
+// The pelvis columns each row of FeatureNorm::pelvis_shift subtracts.
+constexpr int64_t kPelvisColumns[4] = {kPositionsOffset, kPositionsOffset + 2, kVelocitiesOffset, kVelocitiesOffset + 2};
+
+// x: [..., 262] -> the pelvis's four horizontal columns times their shift rows, summed: [..., 262]
+torch::Tensor pelvis_offsets(const torch::Tensor& x, const torch::Tensor& shift) {
+  auto pelvis = x.index_select(-1, torch::tensor({kPelvisColumns[0], kPelvisColumns[1], kPelvisColumns[2],
+                                                  kPelvisColumns[3]}));  // [..., 4]
+  return torch::matmul(pelvis, shift);
+}
+}  // namespace
+
+FeatureNorm FeatureNorm::from(const NormalizationStats& stats, bool root_relative) {
   if (stats.mean.size() != stats.std.size() || stats.mean.empty())
     throw InvalidArgument("normalisation statistics: mean and std must be non-empty and of equal size");
-  return {torch::tensor(stats.mean, torch::kFloat), torch::tensor(stats.std, torch::kFloat)};
+  FeatureNorm n{torch::tensor(stats.mean, torch::kFloat), torch::tensor(stats.std, torch::kFloat), {}};
+  if (!root_relative) return n;
+  if (stats.mean.size() != static_cast<size_t>(kFeatureDim))
+    throw InvalidArgument("root-relative normalisation needs 262-d statistics");
+  n.pelvis_shift = torch::zeros({4, kFeatureDim});
+  for (int j = 1; j < kNumJoints; ++j) {
+    n.pelvis_shift[0][kPositionsOffset + 3 * j] = 1.0f;
+    n.pelvis_shift[1][kPositionsOffset + 3 * j + 2] = 1.0f;
+    n.pelvis_shift[2][kVelocitiesOffset + 3 * j] = 1.0f;
+    n.pelvis_shift[3][kVelocitiesOffset + 3 * j + 2] = 1.0f;
+  }
+  return n;
+}
+
+torch::Tensor FeatureNorm::denormalize(const torch::Tensor& x) const {
+  auto y = x * std + mean;
+  if (!pelvis_shift.defined()) return y;
+  return y + pelvis_offsets(y, pelvis_shift.to(y.dtype()));
+}
+
+torch::Tensor FeatureNorm::denormalize_in_place(torch::Tensor x) const {
+  if (!pelvis_shift.defined()) return x.mul_(std).add_(mean);
+  x.mul_(std).add_(mean);
+  return x.add_(pelvis_offsets(x, pelvis_shift.to(x.dtype())));  // the pelvis columns themselves shift by 0
+}
+
+torch::Tensor FeatureNorm::normalize(const torch::Tensor& x) const {
+  if (!pelvis_shift.defined()) return (x - mean) / std;
+  return (x - pelvis_offsets(x, pelvis_shift.to(x.dtype())) - mean) / std;
 }
 
 FeatureNorm FeatureNorm::identity(int dim) { return {torch::zeros({dim}), torch::ones({dim})}; }

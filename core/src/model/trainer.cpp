@@ -100,6 +100,7 @@ torch::Tensor training_features(FloatArray f, const UmfConfig& config, const Nor
     f.shape[0] = config.max_frames;
     f.data.resize(static_cast<size_t>(f.shape[0] * f.shape[1]));
   }
+  if (config.root_relative_positions) to_root_relative(f);
   stats.normalize(f);
   return to_tensor(f);
 }
@@ -158,7 +159,10 @@ Corpus load_corpus(const TrainOptions& o, const NormalizationStats* known_stats)
   } else {
     std::vector<FloatArray> all;
     for (const auto& c : clips)
-      for (const auto& p : c.people) all.push_back(p);
+      for (const auto& p : c.people) {
+        all.push_back(p);
+        if (o.config.root_relative_positions) to_root_relative(all.back());
+      }
     corpus.stats = compute_normalization(all);
   }
   corpus.clip_sequences.resize(clips.size());
@@ -591,6 +595,11 @@ TrainSummary train_model(const TrainOptions& o) {
   // vocabulary: its VAE and text encoder were trained with them.
   std::unique_ptr<LoadedModel> init;
   if (!resuming && !o.init_from.empty()) init = std::make_unique<LoadedModel>(load_model(o.init_from));
+  if (init && init->metadata.config.root_relative_positions != o.config.root_relative_positions)
+    throw InvalidArgument(o.init_from + " reads motion " +
+                          (init->metadata.config.root_relative_positions ? "root-relative" : "in the global layout") +
+                          ", and a run seeded by it keeps its normalisation: set root_relative_positions to " +
+                          (init->metadata.config.root_relative_positions ? "true" : "false") + " (--config)");
   const NormalizationStats* known_stats = resuming ? &state.metadata.stats : init ? &init->metadata.stats : nullptr;
   Corpus corpus = load_corpus(o, known_stats);
   for (const auto& [reads, flag] : {std::pair{vae_reads_groups(o), "--vae-group-share"},
@@ -631,7 +640,7 @@ TrainSummary train_model(const TrainOptions& o) {
   else if (init) initialise_from_model(o, *init, state, model);
   // Only now, so that refused options, data or initial models leave no empty folder behind.
   fs::create_directories(o.work_dir);
-  FeatureNorm norm = FeatureNorm::from(state.metadata.stats);
+  FeatureNorm norm = FeatureNorm::from(state.metadata.stats, state.metadata.config.root_relative_positions);
 
   TrainSummary summary;
   const double earlier_seconds = state.seconds;  // training time of the runs before this one

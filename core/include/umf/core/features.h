@@ -56,6 +56,17 @@ FloatArray humanml3d_features(const JointMotion& motion);
 // pelvis above the origin, the first frame facing +Z.
 JointMotion canonicalize(const JointMotion& motion);
 
+// The root-relative view of 262-d rows that a model with
+// UmfConfig::root_relative_positions learns in: the pelvis's horizontal
+// position (x, z) is subtracted from joints 1..21's positions, and its
+// horizontal velocity from theirs; the pelvis itself and every height stay as
+// they are. Global positions spread over metres of travel, so per-dimension
+// normalisation would leave a leg's swing around the pelvis (tens of
+// centimetres) a small share of the variance; in this view it is most of it.
+// Exactly invertible.
+void to_root_relative(FloatArray& features);
+void from_root_relative(FloatArray& features);
+
 // Per-dimension mean and standard deviation of a set of feature matrices.
 struct NormalizationStats {
   std::vector<float> mean;

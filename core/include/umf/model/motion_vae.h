@@ -17,17 +17,24 @@
 
 namespace umf {
 
-// Per-dimension normalisation statistics as tensors ([262] each).
+// Per-dimension normalisation statistics as tensors ([262] each), and, for a
+// model with UmfConfig::root_relative_positions, the root-relative view
+// (umf/core/features.h, to_root_relative) folded in: normalize() takes global
+// 262-d rows, denormalize() gives them back.
 struct FeatureNorm {
   torch::Tensor mean, std;
-  static FeatureNorm from(const NormalizationStats& stats);
+  // [4, 262] 0/1 rows: the columns from which the pelvis's x position, z
+  // position, x velocity and z velocity are subtracted; undefined for the
+  // global layout.
+  torch::Tensor pelvis_shift;
+  static FeatureNorm from(const NormalizationStats& stats, bool root_relative = false);
   static FeatureNorm identity(int dim);
-  torch::Tensor denormalize(const torch::Tensor& x) const { return x * std + mean; }
-  // The same in x itself, for a tensor nothing else holds (a decoder's output):
-  // a second tensor the size of a group's motion is fresh memory from the
-  // system on every call, and its page faults cost 8 ms for ten people.
-  torch::Tensor denormalize_in_place(torch::Tensor x) const { return x.mul_(std).add_(mean); }
-  torch::Tensor normalize(const torch::Tensor& x) const { return (x - mean) / std; }
+  torch::Tensor denormalize(const torch::Tensor& x) const;
+  // In x itself after scaling, for a tensor nothing else holds (a decoder's
+  // output): a second tensor the size of a group's motion is fresh memory
+  // from the system on every call, and its page faults cost 8 ms for ten people.
+  torch::Tensor denormalize_in_place(torch::Tensor x) const;
+  torch::Tensor normalize(const torch::Tensor& x) const;
 };
 
 struct VaeEncoding {

@@ -46,7 +46,7 @@ mkdir -p "$work"
 # and the flows start again.
 stats="$work/corpus/stats.json"
 old_captions=false
-if [ -f "$stats" ] && ! grep -q '"captions_version": 2' "$stats"; then old_captions=true; fi
+if [ -f "$stats" ] && ! grep -q '"captions_version": 3' "$stats"; then old_captions=true; fi
 if [ ! -f "$stats" ] || [ ! -s "$work/corpus/groups/split/train.txt" ] || $old_captions; then
   if $old_captions; then
     for old in "$work/train-flows" "$work/umf-default.umf"; do

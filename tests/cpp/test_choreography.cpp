@@ -405,6 +405,40 @@ TEST(Choreography, GroupScenesHaveThreeToTenPeopleApart) {
   EXPECT_THROW(generate_group_scene(5, 30.0f, "line up", 2), InvalidArgument);
 }
 
+// "Five people clap together": everyone in the scene does the action, not
+// only the first person (a group caption names what every person does).
+TEST(Choreography, CollectiveGroupScenesGiveEveryoneTheAction) {
+  for (uint64_t seed = 0; seed < 4; ++seed) {
+    auto all_people = [&](const std::string& kind, auto does) {
+      GroupScene scene = generate_group_scene(seed, 20.0f, kind, 5);
+      SCOPED_TRACE(kind + ": " + scene.captions.front());
+      for (const auto& person : scene.people) EXPECT_TRUE(does(forward_kinematics(person)));
+    };
+    all_people("clap together", [](const JointMotion& m) {
+      float closest = 1e9f;
+      for (const auto& f : m.frames) closest = std::min(closest, glm::length(f[kLeftWrist] - f[kRightWrist]));
+      return closest < 0.12f;
+    });
+    all_people("jump together", [](const JointMotion& m) {
+      float low = 1e9f, high = -1e9f;
+      for (const auto& f : m.frames) low = std::min(low, f[kPelvis].y), high = std::max(high, f[kPelvis].y);
+      return high - m.frames[0][kPelvis].y > 0.08f;
+    });
+    all_people("wave together", [](const JointMotion& m) {
+      for (const auto& f : m.frames)
+        if (f[kLeftWrist].y > f[kHead].y || f[kRightWrist].y > f[kHead].y) return true;
+      return false;
+    });
+    all_people("bow together", [](const JointMotion& m) {
+      // The neck leans out over the pelvis (the shallowest bows on a small body: about 0.11 m; standing: a few cm).
+      auto lean = [](const JointPositions& f) { return std::hypot(f[kNeck].x - f[kPelvis].x, f[kNeck].z - f[kPelvis].z); };
+      float most = 0.0f;
+      for (const auto& f : m.frames) most = std::max(most, lean(f) - lean(m.frames[0]));
+      return most > 0.08f;
+    });
+  }
+}
+
 // "Two people shake hands, then a third walks up and waves": the newcomer
 // walks toward the pair, stops beside it and does what the captions say.
 TEST(Choreography, NewcomersWalkUpToThePairAndAct) {

@@ -11,7 +11,8 @@ namespace umf {
 
 const std::vector<std::string>& group_activity_names() {
   static const std::vector<std::string> names = {"walk together", "stand in a circle", "surround one person", "line up",
-                                                 "dance in a group", "join a pair"};
+                                                 "dance in a group", "join a pair", "clap together", "wave together",
+                                                 "bow together", "jump together"};
   return names;
 }
 
@@ -32,6 +33,52 @@ float ground_angle(const glm::vec3& d) { return std::atan2(d.x, d.z); }
 std::string without_full_stop(std::string s) {
   while (!s.empty() && (s.back() == '.' || s.back() == ' ')) s.pop_back();
   return s;
+}
+
+// Everyone of a group doing one action ("five people stand in a circle and
+// clap"): the single action each person does, and the scene's captions.
+struct CollectiveAction {
+  const char* activity;
+  const char* action;
+  std::vector<std::string> (*captions)(const std::string& count);
+};
+
+const std::vector<CollectiveAction>& collective_actions() {
+  static const std::vector<CollectiveAction> all = {
+      {"clap together", "clap",
+       [](const std::string& n) {
+         return std::vector<std::string>{"a group of " + n + " people clap together.",
+                                         n + " people stand in a circle and clap their hands.",
+                                         "everyone in the group claps.", "a crowd of people applaud together.",
+                                         "several people clap their hands at the same time."};
+       }},
+      {"wave together", "wave",
+       [](const std::string& n) {
+         return std::vector<std::string>{"a group of " + n + " people wave together.",
+                                         n + " people stand in a circle and wave.",
+                                         "everyone in the group raises a hand and waves.",
+                                         "several people wave their hands at the same time."};
+       }},
+      {"bow together", "bow",
+       [](const std::string& n) {
+         return std::vector<std::string>{"a group of " + n + " people bow together.", n + " people bow at the same time.",
+                                         "everyone in the group bends forward in a bow.",
+                                         "several people take a bow together."};
+       }},
+      {"jump together", "jump in place",
+       [](const std::string& n) {
+         return std::vector<std::string>{"a group of " + n + " people jump together.",
+                                         n + " people jump up at the same time.", "everyone in the group jumps in place.",
+                                         "several people jump up and down together."};
+       }},
+  };
+  return all;
+}
+
+const CollectiveAction* collective_action(const std::string& activity) {
+  for (const auto& c : collective_actions())
+    if (activity == c.activity) return &c;
+  return nullptr;
 }
 
 // A pair interacts face to face; newcomers (one or two) wait, walk up to the
@@ -119,10 +166,11 @@ GroupScene generate_group_scene(uint64_t seed, float fps, const std::string& act
   if (!(fps > 0.0f)) throw InvalidArgument("fps must be positive");
   if (activity == "join a pair" && people > 4) throw InvalidArgument("'join a pair' has 3 or 4 people");
   Rng rng(seed);
-  // A pair joined by newcomers comes twice as often as each formation: it is
-  // the one group scene whose people do different things.
+  // A pair joined by newcomers comes three times as often as each formation:
+  // it is the one group scene whose people do different things.
   static const std::vector<std::string> drawn = [&] {
     auto kinds = names;
+    kinds.push_back("join a pair");
     kinds.push_back("join a pair");
     return kinds;
   }();
@@ -201,6 +249,25 @@ GroupScene generate_group_scene(uint64_t seed, float fps, const std::string& act
                                                 "a group of people gather in a circle.", "several people stand around in a circle and chat.",
                                                 count_word + " people stand together and chat.",
                                                 "a group of people stand around and talk."};
+  } else if (const CollectiveAction* together = collective_action(kind)) {
+    // In a circle or in rows facing one way; each person starts the action
+    // within half a second of the others and does it once or twice.
+    if (rng.uniform(0.0f, 1.0f) < 0.6f) {
+      circle(0, n, 0.9f, 1.0f);
+    } else {
+      const int per_row = n <= 5 ? n : (n + 1) / 2;
+      for (int k = 0; k < n; ++k) {
+        const int row = k / per_row, col = k % per_row, in_row = std::min(per_row, n - row * per_row);
+        members[static_cast<size_t>(k)].origin = {(col - 0.5f * (in_row - 1)) * 0.9f, 0.0f, -1.3f * row};
+      }
+    }
+    const float start = rng.uniform(0.2f, 1.0f);
+    for (auto& m : members) {
+      m.timeline.actions.push_back(make_idle(m.body, rng, start + rng.uniform(0.0f, 0.5f)));
+      const int times = rng.integer(1, 2);
+      for (int k = 0; k < times; ++k) m.timeline.actions.push_back(make_single_action(together->action, m.body, rng));
+    }
+    captions = together->captions(count_word);
   } else if (kind == "surround one person") {
     circle(1, n - 1, 0.85f, 1.3f);
     members[0].origin = {0.0f, 0.0f, 0.0f};

@@ -95,7 +95,7 @@ struct CorpusOptions {
 // The caption set that synthesize_corpus writes, recorded in stats.json. Bump it whenever a
 // caption string changes, so that a training recipe can tell a corpus with older captions
 // (whose motions may be byte for byte the same) from a current one.
-constexpr int kCaptionsVersion = 2;
+constexpr int kCaptionsVersion = 3;  // 3: groups that clap, wave, bow or jump together
 
 struct CorpusStats {
   int captions_version = kCaptionsVersion;

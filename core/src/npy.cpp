@@ -97,9 +97,15 @@ FloatArray read_npy(const std::string& path) {
       throw DataError(path, "npy shape is malformed");
     }
   }
+  if (out.shape.size() > 8) throw DataError(path, "npy shape has more than 8 dimensions");
+  // The element count is checked against the file's own size as it grows,
+  // so a shape claiming more than the file holds can never wrap around.
+  const size_t most = bytes.size();
   size_t count = 1;
   for (auto d : out.shape) {
     if (d < 0) throw DataError(path, "npy shape is negative");
+    if (d != 0 && count > most / static_cast<size_t>(d))
+      throw DataError(path, "npy shape claims more elements than the file's " + std::to_string(most) + " bytes hold");
     count *= static_cast<size_t>(d);
   }
 

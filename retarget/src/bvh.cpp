@@ -63,12 +63,19 @@ class HierarchyScanner {
     expect("HIERARCHY", "not a BVH file (no HIERARCHY keyword at the start)");
     expect("ROOT", "expected ROOT after HIERARCHY");
     std::string name = next("ROOT has no name");
-    joint(out, name, -1, false);
+    joint(out, name, -1, false, 1);
     if (pos_ < tokens_.size()) fail("unexpected '" + tokens_[pos_] + "' after the ROOT joint (only one ROOT is supported)");
   }
 
  private:
-  void joint(ScannedHierarchy& out, const std::string& name, int parent, bool end_site) {
+  // Real skeletons nest a few dozen joints deep; these bounds keep a hostile
+  // file from exhausting the stack here or in Assimp's recursive reader.
+  static constexpr int kMaxDepth = 256;
+  static constexpr size_t kMaxJoints = 10000;
+
+  void joint(ScannedHierarchy& out, const std::string& name, int parent, bool end_site, int depth) {
+    if (depth > kMaxDepth) fail("joints nest deeper than " + std::to_string(kMaxDepth) + " levels");
+    if (out.joints.size() >= kMaxJoints) fail("more than " + std::to_string(kMaxJoints) + " joints");
     int index = static_cast<int>(out.joints.size());
     BvhJoint j;
     j.name = end_site ? "EndSite_" + out.joints[parent].name : name;
@@ -101,10 +108,10 @@ class HierarchyScanner {
         }
         out.channel_total += static_cast<int>(n);
       } else if (t == "JOINT" && !end_site) {
-        joint(out, next(who + ": JOINT has no name"), index, false);
+        joint(out, next(who + ": JOINT has no name"), index, false, depth + 1);
       } else if (t == "End" && !end_site) {
         expect("Site", who + ": expected 'End Site'");
-        joint(out, "", index, true);
+        joint(out, "", index, true, depth + 1);
       } else {
         fail(who + ": unexpected '" + t + "'");
       }
@@ -148,6 +155,7 @@ void scan_motion(const std::string& path, const std::string& text, int first_lin
   value.erase(value.find_last_not_of(" \t\r") + 1);
   if (!parse_number(value, frames) || frames < 1 || frames != std::floor(frames))
     throw DataError(path, "'Frames:' value '" + value + "' is not a positive whole number");
+  if (frames > 10'000'000) throw DataError(path, "'Frames:' value '" + value + "' is past the limit of 10,000,000");
   if (!next_nonblank(line) || line.find("Frame Time:") == std::string::npos)
     throw DataError(path, "MOTION section has no 'Frame Time:' line");
   value = line.substr(line.find("Frame Time:") + 11);
@@ -155,6 +163,8 @@ void scan_motion(const std::string& path, const std::string& text, int first_lin
   value.erase(value.find_last_not_of(" \t\r") + 1);
   if (!parse_number(value, h.frame_time) || !(h.frame_time > 0.0))
     throw DataError(path, "'Frame Time:' value '" + value + "' is not a positive number");
+  if (h.frame_time < 0.001 || h.frame_time > 1.0)
+    throw DataError(path, "'Frame Time:' value '" + value + "' is outside 0.001-1 s (1 to 1000 fps)");
   h.frames = static_cast<int>(frames);
 
   int seen = 0;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <set>
 #include <optional>
 
 #include "umf/error.h"
@@ -150,9 +151,18 @@ std::vector<std::string> export_scene(const Scene& scene, const std::string& pat
   b.units = o.bvh_centimetres ? BvhUnits::kCentimetres : BvhUnits::kMetres;
   validate_animations(agents, path);
   std::vector<std::string> paths;
-  for (const auto& a : agents) {
-    paths.push_back(agents.size() == 1 ? path
-                                       : (dir / (target.stem().string() + "_" + file_part(a.name) + target.extension().string())).string());
+  std::set<std::string> taken;
+  for (size_t i = 0; i < agents.size(); ++i) {
+    if (agents.size() == 1) {
+      paths.push_back(path);
+      break;
+    }
+    // Names that differ only in characters a file name cannot hold ("a b",
+    // "a_b") get the person's number too, so that no file overwrites another.
+    std::string stem = target.stem().string() + "_" + file_part(agents[i].name);
+    if (taken.count(stem)) stem += "_" + std::to_string(i + 1);
+    taken.insert(stem);
+    paths.push_back((dir / (stem + target.extension().string())).string());
   }
   std::vector<std::string> written;
   try {

@@ -17,6 +17,7 @@
 #include <glm/gtx/quaternion.hpp>
 
 #include "umf/error.h"
+#include "umf/json_limits.h"
 
 namespace umf {
 namespace {
@@ -267,11 +268,13 @@ Rig read_rig(const std::string& path, RigReadReport* report) {
   RigReadReport& r = report ? *report : local;
 
   if (ext == ".json") {
-    std::ifstream in(path);
+    std::ifstream in(path, std::ios::binary);
     if (!in) throw DataError(path, "cannot open rig file");
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    check_json_nesting(text, path);
     nlohmann::json j;
     try {
-      in >> j;
+      j = nlohmann::json::parse(text);
     } catch (const nlohmann::json::exception& e) {
       throw DataError(path, std::string("not valid JSON: ") + e.what());
     }
@@ -298,6 +301,10 @@ Rig read_rig(const std::string& path, RigReadReport* report) {
   return rig_from_scene(path, scene, format, r);
 }
 
+namespace {
+constexpr size_t kMaxRigBones = 100000;
+}  // namespace
+
 Rig rig_from_json(const nlohmann::json& j, const std::string& source) {
   if (!j.is_object()) throw DataError(source, "rig JSON must be an object with a \"bones\" array");
   if (j.contains("format") && j["format"] != "umf-rig")
@@ -311,6 +318,8 @@ Rig rig_from_json(const nlohmann::json& j, const std::string& source) {
   if (bones.empty()) throw DataError(source, "the rig has no bones");
 
   const size_t n = bones.size();
+  if (n > kMaxRigBones) throw DataError(source, "the rig has " + std::to_string(n) + " bones, more than " +
+                                                    std::to_string(kMaxRigBones));
   std::vector<std::string> names(n);
   std::vector<glm::vec3> translations(n);
   std::vector<glm::quat> rotations(n);
@@ -379,9 +388,15 @@ Rig rig_from_json(const nlohmann::json& j, const std::string& source) {
   for (size_t b = 0; b < n; ++b)
     if (parent[b] >= 0) children[parent[b]].push_back(static_cast<int>(b));
   std::vector<int> sorted;
-  std::function<void(int)> emit = [&](int b) {
-    sorted.push_back(b);
-    for (int c : children[b]) emit(c);
+  // Depth first without recursion: a chain of any length cannot exhaust the stack.
+  auto emit = [&](int root) {
+    std::vector<int> stack = {root};
+    while (!stack.empty()) {
+      const int b = stack.back();
+      stack.pop_back();
+      sorted.push_back(b);
+      for (auto c = children[b].rbegin(); c != children[b].rend(); ++c) stack.push_back(*c);
+    }
   };
   if (ordered) {
     for (size_t b = 0; b < n; ++b) sorted.push_back(static_cast<int>(b));

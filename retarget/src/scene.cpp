@@ -12,6 +12,7 @@
 
 #include "umf/atomic_file.h"
 #include "umf/error.h"
+#include "umf/json_limits.h"
 
 namespace umf {
 namespace {
@@ -29,8 +30,12 @@ double tidy(float v) {
 
 }  // namespace
 
+namespace {
+constexpr float kMaxSceneExtentM = 1000.0f;
+}  // namespace
+
 void validate_scene(const Scene& scene, const std::string& where) {
-  if (!(scene.fps > 0.0f) || !std::isfinite(scene.fps)) throw DataError(where, "fps must be a positive number");
+  if (!(scene.fps >= 1.0f && scene.fps <= 1000.0f)) throw DataError(where, "fps must lie in 1-1000");
   if (scene.agents.empty()) throw DataError(where, "scene has no agents");
   const int T = scene.agents[0].joints.num_frames();
   if (T < 1) throw DataError(where, "agent 1 has no frames");
@@ -41,10 +46,14 @@ void validate_scene(const Scene& scene, const std::string& where) {
       throw DataError(where, who + " has " + std::to_string(agent.joints.num_frames()) + " frames, agent 1 has " +
                                  std::to_string(T));
     for (int t = 0; t < T; ++t)
-      for (int j = 0; j < kNumJoints; ++j)
-        if (!finite(agent.joints.frames[t][j]))
+      for (int j = 0; j < kNumJoints; ++j) {
+        const glm::vec3& p = agent.joints.frames[t][j];
+        if (!finite(p))
           throw DataError(where, who + " has a non-finite position at frame " + std::to_string(t) + ", joint " +
                                      smpl_joint_names()[j]);
+        if (std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}) > kMaxSceneExtentM)
+          throw DataError(where, who + " is more than 1 km from the origin at frame " + std::to_string(t));
+      }
     if (!agent.contacts.empty() && static_cast<int>(agent.contacts.size()) != T)
       throw DataError(where, who + " has " + std::to_string(agent.contacts.size()) + " contact rows for " +
                                  std::to_string(T) + " frames");
@@ -122,6 +131,7 @@ bool all_numbers(const json& row) {
 }  // namespace
 
 Scene scene_from_json(const std::string& text, const std::string& where) {
+  check_json_nesting(text, where);
   json j;
   try {
     j = json::parse(text);

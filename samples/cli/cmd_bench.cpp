@@ -346,7 +346,7 @@ void add_bench_command(CLI::App& app) {
   cmd->add_option("--model", o->model, "Model file (default: the embedded default)");
   cmd->add_option("--seconds", o->seconds, "Seconds of motion per run")->capture_default_str();
   cmd->add_option("--repeats", o->repeats, "Timed runs per figure (the median is printed)")->capture_default_str();
-  cmd->add_option("--threads", o->threads, "CPU threads")->capture_default_str()->check(at_least(1));
+  cmd->add_option("--threads", o->threads, "CPU threads")->capture_default_str()->check(CLI::Range(1, 256));
   cmd->add_option("--prompt", o->prompt, "Prompt used for every run")->capture_default_str();
   add_precision_option(cmd, o->precision, "fp32, or bf16: matrix products in bfloat16");
   cmd->callback([o]() { run_bench(*o); });

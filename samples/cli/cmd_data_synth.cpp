@@ -27,7 +27,7 @@ void add_data_synth_command(CLI::App& data) {
   cmd->add_option("--train-groups", options->train_groups,
                   "Further group scenes in the train split (S-Flow trains on them with several earlier people)")
       ->capture_default_str()->check(at_least(0));
-  cmd->add_option("--threads", options->threads, "Worker threads")->capture_default_str()->check(at_least(1));
+  cmd->add_option("--threads", options->threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 256));
   cmd->callback([options]() {
     CorpusOptions o = *options;
     auto bar = std::make_shared<ProgressBar>("synth");

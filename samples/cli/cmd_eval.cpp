@@ -92,7 +92,7 @@ void add_eval_command(CLI::App& app) {
                 "Measure the decoder's own joints, without the generator's bone-length-true solve and planted feet");
   cmd->add_option("--generation-batch", e.generation_batch, "Scenes per pass of the networks")->capture_default_str();
   cmd->add_option("--seed", e.seed, "Seed of captions, batches and noise")->capture_default_str()->check(unsigned_64());
-  cmd->add_option("--threads", e.threads, "CPU threads (0: torch's default)")->capture_default_str()->check(at_least(0));
+  cmd->add_option("--threads", e.threads, "CPU threads (0: torch's default)")->capture_default_str()->check(CLI::Range(0, 256));
   cmd->add_option("--json", o->json_out, "Also write the report as JSON");
   cmd->add_option("--csv", o->csv_out, "Also write the report as CSV");
   cmd->add_flag("--quiet", o->quiet, "No progress output");

@@ -88,7 +88,7 @@ void add_evaluator_commands(CLI::App& app) {
   train->add_option("--checkpoint-every", o.checkpoint_every, "Steps between checkpoints")->capture_default_str();
   train->add_option("--max-clips", o.max_clips, "At most this many clips per data set (-1: all)")->capture_default_str();
   train->add_option("--seed", o.seed, "Seed of the weights and batches")->capture_default_str()->check(unsigned_64());
-  train->add_option("--threads", o.threads, "CPU threads")->capture_default_str()->check(at_least(1));
+  train->add_option("--threads", o.threads, "CPU threads")->capture_default_str()->check(CLI::Range(1, 256));
   train->add_flag("--resume", o.resume, "Continue the checkpoint in --work");
   train->add_option("--init-from", o.init_from, "An evaluator file to start from (weights, sizes, vocabulary)");
   train->add_flag("--quiet", t->quiet, "No progress output");

@@ -99,7 +99,7 @@ void add_generate_command(CLI::App& app) {
                 "Keep the model's placement even where people overlap (default: shift them apart)");
   cmd->add_flag("!--no-solve", o->params.solve_skeleton,
                 "Write the decoder's joints as they are (default: solved onto a bone-length-true skeleton, feet planted)");
-  cmd->add_option("--threads", o->params.threads, "CPU threads (0: all cores)")->capture_default_str()->check(at_least(0));
+  cmd->add_option("--threads", o->params.threads, "CPU threads (0: all cores)")->capture_default_str()->check(CLI::Range(0, 256));
   cmd->add_flag("--quiet", o->quiet, "No progress output");
   add_export_flags(cmd, o->export_options);
   cmd->callback([o]() { run_generate(*o); });

@@ -48,7 +48,7 @@ void add_model_commands(CLI::App& app) {
   recon->add_option("--data", vae->second.data, "HumanML3D- or InterHuman-layout folder")->required();
   recon->add_option("--split", vae->second.split, "Split to read")->capture_default_str();
   recon->add_option("--max-clips", vae->second.max_clips, "Clips to measure")->capture_default_str();
-  recon->add_option("--threads", vae->second.threads, "CPU threads (0: torch's default)")->capture_default_str()->check(at_least(0));
+  recon->add_option("--threads", vae->second.threads, "CPU threads (0: torch's default)")->capture_default_str()->check(CLI::Range(0, 256));
   recon->callback([vae]() {
     VaeCheckReport r = check_vae(vae->first, vae->second);
     nlohmann::json out = {{"clips", r.clips},

@@ -62,7 +62,11 @@ void run_train(TrainCliOptions& o) {
     if (!in) throw DataError(o.config_json, "cannot open configuration file");
     try {
       nlohmann::json j = nlohmann::json(o.train.config);
-      j.update(nlohmann::json::parse(in));  // fields given override the preset
+      const nlohmann::json given = nlohmann::json::parse(in);
+      if (!given.is_object()) throw DataError(o.config_json, "a configuration file must hold a JSON object");
+      for (const auto& [key, value] : given.items())
+        if (!j.contains(key)) throw DataError(o.config_json, "unknown configuration field '" + key + "'");
+      j.update(given);  // fields given override the preset
       o.train.config = j.get<UmfConfig>();
     } catch (const nlohmann::json::exception& e) {
       throw DataError(o.config_json, std::string("malformed configuration: ") + e.what());
@@ -111,9 +115,9 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--stages", o->stages, "all, or a comma list of vae,pflow,sflow")->capture_default_str();
   cmd->add_option("--preset", o->preset, "Model size: small or paper")->capture_default_str();
   cmd->add_option("--config", o->config_json, "JSON file whose fields override the preset's configuration");
-  cmd->add_option("--vae-steps", t.vae_steps, "VAE optimisation steps")->capture_default_str();
-  cmd->add_option("--pflow-steps", t.pflow_steps, "P-Flow optimisation steps")->capture_default_str();
-  cmd->add_option("--sflow-steps", t.sflow_steps, "S-Flow optimisation steps")->capture_default_str();
+  cmd->add_option("--vae-steps", t.vae_steps, "VAE optimisation steps")->capture_default_str()->check(CLI::Range(0, 10000000));
+  cmd->add_option("--pflow-steps", t.pflow_steps, "P-Flow optimisation steps")->capture_default_str()->check(CLI::Range(0, 10000000));
+  cmd->add_option("--sflow-steps", t.sflow_steps, "S-Flow optimisation steps")->capture_default_str()->check(CLI::Range(0, 10000000));
   cmd->add_option("--sflow-group-share", t.sflow_group_share,
                   "Share of S-Flow batches taken from the corpus's group scenes (train split, 3+ people), which give "
                   "S-Flow several earlier people as context; 0 trains on pairs only")
@@ -139,14 +143,14 @@ void add_train_command(CLI::App& app) {
   add_precision_option(cmd, t.precision,
                        "fp32, or bf16: matrix products in bfloat16 under autocast, weights and losses in fp32 (about "
                        "2x faster with avx512_bf16); --resume keeps the run's own");
-  cmd->add_option("--vae-batch", t.vae_batch, "VAE batch size")->capture_default_str();
-  cmd->add_option("--flow-batch", t.flow_batch, "Flow batch size")->capture_default_str();
-  cmd->add_option("--vae-lr", t.vae_lr, "VAE learning rate")->capture_default_str();
-  cmd->add_option("--flow-lr", t.flow_lr, "Flow learning rate")->capture_default_str();
-  cmd->add_option("--checkpoint-every", t.checkpoint_every, "Steps between checkpoints")->capture_default_str();
+  cmd->add_option("--vae-batch", t.vae_batch, "VAE batch size")->capture_default_str()->check(CLI::Range(1, 4096));
+  cmd->add_option("--flow-batch", t.flow_batch, "Flow batch size")->capture_default_str()->check(CLI::Range(1, 4096));
+  cmd->add_option("--vae-lr", t.vae_lr, "VAE learning rate")->capture_default_str()->check(CLI::Range(1e-9, 1.0));
+  cmd->add_option("--flow-lr", t.flow_lr, "Flow learning rate")->capture_default_str()->check(CLI::Range(1e-9, 1.0));
+  cmd->add_option("--checkpoint-every", t.checkpoint_every, "Steps between checkpoints")->capture_default_str()->check(CLI::Range(1, 1000000000));
   cmd->add_option("--max-clips", t.max_clips, "Use at most this many clips per data set (-1: all)")->capture_default_str();
   cmd->add_option("--seed", t.seed, "Seed of every batch and noise draw")->capture_default_str()->check(unsigned_64());
-  cmd->add_option("--threads", t.threads, "CPU threads")->capture_default_str()->check(at_least(1));
+  cmd->add_option("--threads", t.threads, "CPU threads")->capture_default_str()->check(CLI::Range(1, 256));
   cmd->add_option("--init-from", t.init_from,
                   "A finished model whose weights, normalisation and vocabulary seed the run; stages not in "
                   "--stages and before the last listed one are taken from it (later ones are left out); a run "

@@ -277,6 +277,15 @@ TEST(BvhWrite, BadAnimationIsRefusedAndNothingWritten) {
   EXPECT_FALSE(fs::exists(path));
 }
 
+// A chain of joints n deep (each one JOINT inside the last).
+std::string deep_bvh(int n) {
+  std::string s = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Xrotation Yrotation Zrotation\n";
+  for (int i = 0; i < n; ++i) s += "JOINT J" + std::to_string(i) + "\n{\n OFFSET 0 1 0\n CHANNELS 3 Xrotation Yrotation Zrotation\n";
+  for (int i = 0; i <= n; ++i) s += "}\n";
+  s += "MOTION\nFrames: 1\nFrame Time: 0.03\n0 0 0\n";
+  return s;
+}
+
 TEST(BvhErrors, MalformedFilesNameFileAndProblem) {
   const std::string ok_motion = "Frames: 2\nFrame Time: 0.033333\n0 90 0 0 0 0 0 0 0\n0 90 0 0 0 0 0 0 0\n";
   struct Case {
@@ -299,6 +308,11 @@ TEST(BvhErrors, MalformedFilesNameFileAndProblem) {
       {"not_bvh.bvh", "hello world MOTION", "not a BVH file"},
       {"unclosed.bvh", "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Xrotation Yrotation Zrotation\nMOTION\n",
        "joint Hips: file ends inside the joint"},
+      {"deep.bvh", deep_bvh(30000), "joints nest deeper than 256 levels"},
+      {"many_frames.bvh", tiny_bvh("Hips", "LeftUpLeg", "Frames: 4294967336\nFrame Time: 0.033333\n0 90 0 0 0 0 0 0 0\n"),
+       "'Frames:' value '4294967336' is past the limit"},
+      {"fast.bvh", tiny_bvh("Hips", "LeftUpLeg", "Frames: 1\nFrame Time: 1e-30\n0 90 0 0 0 0 0 0 0\n"),
+       "outside 0.001-1 s"},
   };
   for (const auto& c : cases) {
     std::string path = write_text(c.name, c.text);

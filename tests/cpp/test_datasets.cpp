@@ -72,6 +72,26 @@ JointMotion walk_from_fixture(float fps) {
 
 }  // namespace
 
+TEST(Npy, AShapeClaimingMoreThanTheFileIsRefused) {
+  const fs::path dir = temp_dir("npy");
+  // A valid header whose shape claims about 1e18 frames over 8 bytes of data:
+  // the element count must not wrap around past the size check.
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000000000, 22, 3), }";
+  header.resize(118, ' ');
+  header += '\n';
+  std::string bytes = std::string("\x93NUMPY\x01\x00", 8) + std::string(1, static_cast<char>(header.size())) +
+                      std::string(1, '\0') + header + std::string(8, '\0');
+  const std::string path = (dir / "huge.npy").string();
+  std::ofstream(path, std::ios::binary) << bytes;
+  std::string e;
+  try {
+    read_npy(path);
+  } catch (const DataError& error) {
+    e = error.what();
+  }
+  EXPECT_NE(e.find("claims more elements than the file"), std::string::npos) << e;
+}
+
 TEST(Captions, ParsesTextTokensAndTimes) {
   auto caps = read_humanml3d_captions(kHuman + "/texts/000002.txt");
   ASSERT_EQ(caps.size(), 4u);

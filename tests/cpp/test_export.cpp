@@ -708,6 +708,25 @@ TEST(ExportErrors, MixedFrameRatesAndDuplicateNamesAreDataErrors) {
   EXPECT_THROW(write_gltf(temp_path("dup.glb"), {a, b}), DataError);
 }
 
+TEST(ExportErrors, NamesThatShareAFileNameStillGetAFileEach) {
+  Scene scene;
+  scene.fps = 20.0f;
+  AgentMotion a;
+  a.joints = cmu_window(0, 20);
+  a.joints.fps = scene.fps;
+  a.name = "a b";
+  AgentMotion b = a;
+  b.name = "a_b";
+  scene.agents = {a, b};
+  const auto dir = fs::temp_directory_path() / ("umf_names_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  auto files = export_scene(scene, (dir / "set.bvh").string(), ExportOptions{});
+  ASSERT_EQ(files.size(), 2u);
+  EXPECT_NE(files[0], files[1]);
+  EXPECT_TRUE(fs::exists(files[0]) && fs::exists(files[1]));
+  fs::remove_all(dir);
+}
+
 TEST(ExportErrors, WrongGltfExtensionIsAnInvalidArgument) {
   RigAnimation a = cmu_agent("agent_1", 0, 5, glm::vec3(0.0f));
   for (const std::string name : {"scene.obj", "scene", "scene.gltf.bak", "scene.fbx"}) {

@@ -581,6 +581,21 @@ TEST(RetargetErrors, BadRigsAndMapsNameTheProblem) {
   e = error_of<DataError>([&] { rig_from_json(orphan, "orphan.json"); });
   EXPECT_NE(e.find("'nobody', which is not a bone"), std::string::npos) << e;
 
+  // A chain of 200,000 bones listed child first: refused by its size, and a
+  // 50,000-bone chain is ordered without recursion.
+  auto chain = [](int n) {
+    nlohmann::json bones = nlohmann::json::array();
+    for (int i = n - 1; i >= 0; --i)
+      bones.push_back({{"name", "b" + std::to_string(i)}, {"translation", {0, 0.01, 0}},
+                       {"parent", i == 0 ? nlohmann::json() : nlohmann::json("b" + std::to_string(i - 1))}});
+    return nlohmann::json{{"bones", bones}};
+  };
+  e = error_of<DataError>([&] { rig_from_json(chain(200000), "long.json"); });
+  EXPECT_NE(e.find("more than 100000"), std::string::npos) << e;
+  Rig deep = rig_from_json(chain(50000), "deep.json");
+  EXPECT_EQ(deep.bone_names.front(), "b0");
+  EXPECT_EQ(deep.parents.back(), 49998);
+
   e = error_of<InvalidArgument>([] { bone_map_preset("maya"); });
   EXPECT_NE(e.find("unknown bone map preset 'maya'"), std::string::npos) << e;
   EXPECT_NE(e.find("mixamo"), std::string::npos) << e;

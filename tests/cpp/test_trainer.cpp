@@ -1039,13 +1039,16 @@ TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {
   EXPECT_NE(message(q).find("got 5"), std::string::npos) << "the value as typed, not 5.000000";
   q = p;
   q.sflow_steps = 0;
-  EXPECT_NE(message(q).find("S-Flow steps must be at least 1, got 0"), std::string::npos);
+  EXPECT_NE(message(q).find("S-Flow steps must lie in 1-1000, got 0"), std::string::npos);
+  q = p;
+  q.pflow_low_steps = 999999999;  // would run for hours
+  EXPECT_NE(message(q).find("P-Flow steps must be LOW in 0-1000"), std::string::npos);
   q = p;
   q.pflow_high_steps = 0;
   EXPECT_NE(message(q).find("P-Flow steps must be"), std::string::npos);
   q = p;
   q.sflow_guidance = -1.0f;
-  EXPECT_NE(message(q).find("S-Flow guidance must be a finite number >= 0, got -1"), std::string::npos);
+  EXPECT_NE(message(q).find("S-Flow guidance must lie in 0-100, got -1"), std::string::npos);
   for (float until : {0.0f, 1.5f, std::numeric_limits<float>::quiet_NaN()}) {
     q = p;
     q.sflow_guided_until = until;
@@ -1053,7 +1056,10 @@ TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {
   }
   q = p;
   q.guidance = std::numeric_limits<float>::infinity();
-  EXPECT_NE(message(q).find("guidance must be a finite number >= 0, got inf"), std::string::npos);
+  EXPECT_NE(message(q).find("guidance must lie in 0-100, got inf"), std::string::npos);
+  q = p;
+  q.guidance = 1e30f;
+  EXPECT_NE(message(q).find("guidance must lie in 0-100, got 1e+30"), std::string::npos);
 
   std::atomic<bool> cancel{true};
   p.cancel = &cancel;

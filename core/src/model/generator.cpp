@@ -253,6 +253,9 @@ class ModelGenerator : public Generator {
     return out;
   }
 
+  static constexpr int kMaxSteps = 1000;
+  static constexpr float kMaxGuidance = 100.0f;
+
   static void validate(const GenerateParams& p, const ModelInfo& mi) {
     bool blank = true;
     for (char ch : p.prompt) blank = blank && std::isspace(static_cast<unsigned char>(ch));
@@ -263,15 +266,18 @@ class ModelGenerator : public Generator {
     if (!(p.seconds >= mi.min_seconds && p.seconds <= mi.max_seconds))
       throw InvalidArgument("seconds must be between " + plain_number(mi.min_seconds) + " and " +
                             plain_number(mi.max_seconds) + " for this model, got " + plain_number(p.seconds));
-    if (p.pflow_low_steps < 0 || p.pflow_high_steps < 1)
-      throw InvalidArgument("P-Flow steps must be LOW >= 0 and HIGH >= 1 (LOW 0: full resolution only), got " +
+    // Step counts past kMaxSteps only take longer (Euler steps of 1/1000 of the path are already exact to
+    // rounding); guidance past kMaxGuidance only overshoots.
+    if (p.pflow_low_steps < 0 || p.pflow_high_steps < 1 || p.pflow_low_steps > kMaxSteps ||
+        p.pflow_high_steps > kMaxSteps)
+      throw InvalidArgument("P-Flow steps must be LOW in 0-1000 and HIGH in 1-1000 (LOW 0: full resolution only), got " +
                             std::to_string(p.pflow_low_steps) + "," + std::to_string(p.pflow_high_steps));
-    if (p.sflow_steps < 1)
-      throw InvalidArgument("S-Flow steps must be at least 1, got " + std::to_string(p.sflow_steps));
-    if (!(p.guidance >= 0.0f) || !std::isfinite(p.guidance))
-      throw InvalidArgument("guidance must be a finite number >= 0, got " + plain_number(p.guidance));
-    if (!(p.sflow_guidance >= 0.0f) || !std::isfinite(p.sflow_guidance))
-      throw InvalidArgument("S-Flow guidance must be a finite number >= 0, got " + plain_number(p.sflow_guidance));
+    if (p.sflow_steps < 1 || p.sflow_steps > kMaxSteps)
+      throw InvalidArgument("S-Flow steps must lie in 1-1000, got " + std::to_string(p.sflow_steps));
+    if (!(p.guidance >= 0.0f && p.guidance <= kMaxGuidance))
+      throw InvalidArgument("guidance must lie in 0-100, got " + plain_number(p.guidance));
+    if (!(p.sflow_guidance >= 0.0f && p.sflow_guidance <= kMaxGuidance))
+      throw InvalidArgument("S-Flow guidance must lie in 0-100, got " + plain_number(p.sflow_guidance));
     if (!(p.sflow_guided_until > 0.0f && p.sflow_guided_until <= 1.0f))
       throw InvalidArgument("S-Flow's guided part of the path must be in (0, 1], got " +
                             plain_number(p.sflow_guided_until));

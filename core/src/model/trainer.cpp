@@ -561,6 +561,27 @@ int64_t draw_group_context_size(const std::vector<int64_t>& sizes, int64_t least
   return std::uniform_int_distribution<int64_t>(least_context, std::min(n - 1, most_context))(rng);
 }
 
+// Counts, sizes and rates that would crash a step (a batch of 0), divide by
+// zero (a checkpoint every 0 steps) or mean nothing (negative steps).
+static void check_counts(const TrainOptions& o) {
+  auto require = [](bool ok, const std::string& what) {
+    if (!ok) throw InvalidArgument(what);
+  };
+  for (const auto& [steps, name] : {std::pair{o.vae_steps, "VAE"}, std::pair{o.pflow_steps, "P-Flow"},
+                                    std::pair{o.sflow_steps, "S-Flow"}})
+    require(steps >= 0 && steps <= 10'000'000, std::string(name) + " steps must lie in 0-10,000,000, got " +
+                                                   std::to_string(steps));
+  require(o.vae_batch >= 1 && o.vae_batch <= 4096, "the VAE batch must lie in 1-4096, got " + std::to_string(o.vae_batch));
+  require(o.flow_batch >= 1 && o.flow_batch <= 4096,
+          "the flow batch must lie in 1-4096, got " + std::to_string(o.flow_batch));
+  require(o.checkpoint_every >= 1, "checkpoints must come every 1 or more steps, got " + std::to_string(o.checkpoint_every));
+  require(o.warmup_steps >= 0 && o.min_frames >= 2, "warm-up steps must be 0 or more and windows 2 frames or more");
+  for (const auto& [lr, name] : {std::pair{o.vae_lr, "VAE"}, std::pair{o.flow_lr, "flow"}})
+    require(lr > 0.0 && lr <= 1.0, std::string("the ") + name + " learning rate must lie in (0, 1]");
+  require(o.weight_decay >= 0.0 && o.weight_decay <= 1.0, "weight decay must lie in [0, 1]");
+  require(o.threads >= 0 && o.threads <= 256, "threads must lie in 0-256, got " + std::to_string(o.threads));
+}
+
 TrainSummary train_model(const TrainOptions& o) {
   const auto run_start = Clock::now();
   if (o.data.empty()) throw InvalidArgument("no training data given");
@@ -584,6 +605,11 @@ TrainSummary train_model(const TrainOptions& o) {
     throw InvalidArgument("the S-Flow group batches' fewest context people must be 1 or more");
   if (o.precision != "fp32" && o.precision != "bf16")
     throw InvalidArgument("unknown precision '" + o.precision + "' (expected fp32 or bf16)");
+  check_counts(o);
+  const fs::path out_folder = fs::absolute(o.out).parent_path();
+  if (!fs::is_directory(out_folder))
+    throw InvalidArgument("the folder of --out (" + out_folder.string() + ") does not exist: nothing would be written "
+                          "after the training");
   if (o.threads > 0) torch::set_num_threads(o.threads);
   keep_training_buffers_on_the_heap();
 

@@ -62,6 +62,10 @@ set_tests_properties(pytest_cli_eval PROPERTIES ENVIRONMENT "UMF_BIN=$<TARGET_FI
 add_test(NAME pytest_cli_generate
   COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_cli_generate.py)
 set_tests_properties(pytest_cli_generate PROPERTIES ENVIRONMENT "UMF_BIN=$<TARGET_FILE:umf>" TIMEOUT 900)
+# The detectors of samples/motion_check.py on motions whose answer is known.
+add_test(NAME pytest_motion_check
+  COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_motion_check.py)
+set_tests_properties(pytest_motion_check PROPERTIES TIMEOUT 300)
 # The measures of samples/prompt_checks.py on motions whose answer is known.
 add_test(NAME pytest_prompt_checks
   COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python/test_prompt_checks.py)

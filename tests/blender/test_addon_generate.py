@@ -206,7 +206,7 @@ def check_worker_thread_path(scene):
     assert scene.umf.last_collection != before
     assert len([o for o in bpy.data.collections[scene.umf.last_collection].objects if o.type == "ARMATURE"]) == 2
     slow = generate_ops.make_request(bpy.context)
-    slow.pflow_steps = (20000, 5)
+    slow.pflow_steps = (10000, 5)
     job = jobs.Job(jobs.get_engine(preferences.get()), slow)
     job.start()
     time.sleep(0.3)

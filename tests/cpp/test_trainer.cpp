@@ -1039,10 +1039,10 @@ TEST_F(TrainerTest, GeneratorRejectsBadInputAndCancels) {
   EXPECT_NE(message(q).find("got 5"), std::string::npos) << "the value as typed, not 5.000000";
   q = p;
   q.sflow_steps = 0;
-  EXPECT_NE(message(q).find("S-Flow steps must lie in 1-1000, got 0"), std::string::npos);
+  EXPECT_NE(message(q).find("S-Flow steps must lie in 1-10000, got 0"), std::string::npos);
   q = p;
   q.pflow_low_steps = 999999999;  // would run for hours
-  EXPECT_NE(message(q).find("P-Flow steps must be LOW in 0-1000"), std::string::npos);
+  EXPECT_NE(message(q).find("P-Flow steps must be LOW in 0-10000"), std::string::npos);
   q = p;
   q.pflow_high_steps = 0;
   EXPECT_NE(message(q).find("P-Flow steps must be"), std::string::npos);

@@ -73,7 +73,7 @@ def test_synth_train_groups_go_to_the_train_split(tmp_path, run_umf, small_corpu
     assert bad.returncode == 2 and "--train-groups: must be at least 0, got -1" in bad.stderr
     assert not (tmp_path / "bad").exists()
     bad = run_umf("data", "synth", "--out", tmp_path / "bad", "--threads", 0)
-    assert bad.returncode == 2 and "--threads: must be at least 1, got 0" in bad.stderr
+    assert bad.returncode == 2 and "--threads: Value 0 not in range 1 to 256" in bad.stderr
     assert not (tmp_path / "bad").exists()
 
 

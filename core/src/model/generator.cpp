@@ -253,7 +253,7 @@ class ModelGenerator : public Generator {
     return out;
   }
 
-  static constexpr int kMaxSteps = 1000;
+  static constexpr int kMaxSteps = 10000;
   static constexpr float kMaxGuidance = 100.0f;
 
   static void validate(const GenerateParams& p, const ModelInfo& mi) {
@@ -266,14 +266,14 @@ class ModelGenerator : public Generator {
     if (!(p.seconds >= mi.min_seconds && p.seconds <= mi.max_seconds))
       throw InvalidArgument("seconds must be between " + plain_number(mi.min_seconds) + " and " +
                             plain_number(mi.max_seconds) + " for this model, got " + plain_number(p.seconds));
-    // Step counts past kMaxSteps only take longer (Euler steps of 1/1000 of the path are already exact to
+    // Step counts past kMaxSteps only take longer (Euler steps of 1/10000 of the path are already exact to
     // rounding); guidance past kMaxGuidance only overshoots.
     if (p.pflow_low_steps < 0 || p.pflow_high_steps < 1 || p.pflow_low_steps > kMaxSteps ||
         p.pflow_high_steps > kMaxSteps)
-      throw InvalidArgument("P-Flow steps must be LOW in 0-1000 and HIGH in 1-1000 (LOW 0: full resolution only), got " +
+      throw InvalidArgument("P-Flow steps must be LOW in 0-10000 and HIGH in 1-10000 (LOW 0: full resolution only), got " +
                             std::to_string(p.pflow_low_steps) + "," + std::to_string(p.pflow_high_steps));
     if (p.sflow_steps < 1 || p.sflow_steps > kMaxSteps)
-      throw InvalidArgument("S-Flow steps must lie in 1-1000, got " + std::to_string(p.sflow_steps));
+      throw InvalidArgument("S-Flow steps must lie in 1-10000, got " + std::to_string(p.sflow_steps));
     if (!(p.guidance >= 0.0f && p.guidance <= kMaxGuidance))
       throw InvalidArgument("guidance must lie in 0-100, got " + plain_number(p.guidance));
     if (!(p.sflow_guidance >= 0.0f && p.sflow_guidance <= kMaxGuidance))

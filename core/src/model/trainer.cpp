@@ -606,8 +606,15 @@ TrainSummary train_model(const TrainOptions& o) {
   if (o.precision != "fp32" && o.precision != "bf16")
     throw InvalidArgument("unknown precision '" + o.precision + "' (expected fp32 or bf16)");
   check_counts(o);
-  const fs::path out_folder = fs::absolute(o.out).parent_path();
-  if (!fs::is_directory(out_folder))
+  // The work folder is created below with its parents, so the model may go
+  // into any of them.
+  auto folder = [](const fs::path& p) {
+    const fs::path n = fs::absolute(p).lexically_normal();
+    return n.has_filename() ? n : n.parent_path();
+  };
+  const fs::path out_folder = folder(fs::absolute(o.out).parent_path());
+  const std::string work = folder(o.work_dir).string() + "/";
+  if (!fs::is_directory(out_folder) && work.rfind(out_folder.string() + "/", 0) != 0)
     throw InvalidArgument("the folder of --out (" + out_folder.string() + ") does not exist: nothing would be written "
                           "after the training");
   if (o.threads > 0) torch::set_num_threads(o.threads);

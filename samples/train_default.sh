@@ -3,19 +3,20 @@
 # (seed 1, with 1,000 group scenes in the train split for S-Flow), then train
 # every stage of the small preset on 2 CPU threads (UMF_TRAIN_THREADS=1 is
 # steadier when other work shares the machine), with bf16 matrix products
-# (--precision bf16, about 2x faster per step on a CPU with avx512_bf16).
-# The small preset's VAE reads motion root-relative (root_relative_positions):
+# (--precision bf16, about 2x faster per step on a CPU with avx512_bf16):
 #   1. the VAE, 2,200 steps;
-#   2. the same VAE 2,400 steps further with the pose term (lambda_pose 1):
-#      the arms reach where they should, so a handshake's hands meet (in the
-#      global layout of earlier recipes a stage 2, 2,200 more steps without
-#      the term, came first to keep jumps and raised hands);
-#   3. the same VAE 1,200 steps further with 30% of its windows from the
+#   2. the same VAE 2,200 steps further (--warm-start: a second cosine cycle,
+#      seed 2 for another batch order); it keeps jumps and raised hands that
+#      the first 2,200 steps lose (samples/models/MODEL_CARD.md);
+#   3. the same VAE 2,400 steps further with the pose term (lambda_pose 1):
+#      the arms reach where they should, so a handshake's hands meet; started
+#      from stage 2, which has learned the gestures, the term keeps them;
+#   4. the same VAE 1,200 steps further with 30% of its windows from the
 #      people of the group scenes (--vae-group-share 0.3): pairs alone never
 #      put anyone more than about 2 m from the first person, and without this
 #      stage the VAE decodes a group's further people, and a newcomer walking
 #      up from 3 m away, 0.4-1.0 m from where they are;
-#   4. the text encoder, P-Flow and S-Flow on that VAE; 15% of P-Flow's rows
+#   5. the text encoder, P-Flow and S-Flow on that VAE; 15% of P-Flow's rows
 #      are a group scene's first person with the scene's caption, so that
 #      P-Flow reads "two people shake hands, then a third walks up and waves"
 #      as a handshake; a quarter of S-Flow's
@@ -27,7 +28,7 @@
 #
 #   bash samples/train_default.sh [WORK_DIR]
 #
-# Writes WORK_DIR/corpus, WORK_DIR/train-vae,
+# Writes WORK_DIR/corpus, WORK_DIR/train-vae, WORK_DIR/train-vae-further,
 # WORK_DIR/train-vae-pose, WORK_DIR/train-vae-groups, WORK_DIR/train-flows (checkpoint.pt, loss_*.csv each) and
 # WORK_DIR/umf-default.umf. To embed it, write its half-precision copy:
 #   build/bin/umf model compact --in WORK_DIR/umf-default.umf --out samples/models/umf-default.umf
@@ -70,9 +71,11 @@ train() {
 }
 
 train "$work/train-vae" "$work/vae-first.umf" --stages vae --seed 1 --vae-steps 2200 --vae-batch 32 --vae-lr 2e-4
+train "$work/train-vae-further" "$work/vae.umf" --stages vae --seed 2 --vae-steps 2200 --vae-batch 32 --vae-lr 2e-4 \
+  --init-from "$work/vae-first.umf" --warm-start
 echo '{"lambda_pose": 1}' > "$work/pose-term.json"
 train "$work/train-vae-pose" "$work/vae-pose.umf" --stages vae --seed 3 --vae-steps 2400 --vae-batch 32 --vae-lr 2e-4 \
-  --init-from "$work/vae-first.umf" --warm-start --config "$work/pose-term.json"
+  --init-from "$work/vae.umf" --warm-start --config "$work/pose-term.json"
 train "$work/train-vae-groups" "$work/vae-groups.umf" --stages vae --seed 4 --vae-steps 1200 --vae-batch 32 \
   --vae-lr 2e-4 --init-from "$work/vae-pose.umf" --warm-start --config "$work/pose-term.json" --vae-group-share 0.3
 echo '{"lambda_pose": 1, "sflow_group_token": true, "sflow_group_start_noise": 1}' > "$work/flows.json"

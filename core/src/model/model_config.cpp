@@ -117,10 +117,10 @@ UmfConfig UmfConfig::default_small() {
   c.fps = 20.0f;
   c.max_frames = 200;
   c.vae_frame_patch = 4;
-  // In the global layout the VAE decoded walks with the legs together and the
-  // stance foot gliding (ankle swing 0.04 m against 0.47 m real, `umf model
-  // vae-check`): the swing was a small share of the normalised variance.
-  c.root_relative_positions = true;
+  // root_relative_positions stays false: it gives a walk's swing ten times
+  // its share of the normalised variance, yet the VAE still decodes walks
+  // with the legs together, and the pelvis trajectory 4-6x worse
+  // (docs/RESULTS.md, "Motion as a viewer sees it").
   // A lighter context-reconstruction term lets the reaction path dominate:
   // with 1.0 each further person landed closer to the earlier ones
   // (docs/RESULTS.md, "A lower lambda_recon places people better").

@@ -22,7 +22,8 @@ struct UmfConfig {
   // true: the VAE reads and writes each person's rows in the root-relative
   // view (umf/core/features.h, to_root_relative), where a leg's swing around
   // the pelvis is not drowned by metres of travel; the 262-d rows in and out
-  // of the model stay global. false in files written before this field.
+  // of the model stay global. false in both presets and in files written
+  // before this field.
   bool root_relative_positions = false;
 
   // ---- motion VAE (skip transformer, multi-token latent, latent adapter)

@@ -13,6 +13,9 @@ set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 option(UMF_BUILD_TESTS "Build the GoogleTest suite" ON)
+# The fuzz build (clang): the torch-free motion libraries instrumented with
+# libFuzzer, ASan and UBSan, and the fuzz targets of tests/fuzz; nothing else.
+option(UMF_FUZZ "Build only the fuzz targets (clang, sanitizers)" OFF)
 
 find_package(glm REQUIRED)
 find_package(assimp REQUIRED)
@@ -21,6 +24,15 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+if(UMF_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+  add_subdirectory(retarget)
+  add_subdirectory(core)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 
 add_subdirectory(retarget)
 add_subdirectory(core)

@@ -15,6 +15,9 @@ add_library(umf_core
 )
 target_include_directories(umf_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(umf_core PUBLIC umf_retarget nlohmann_json::nlohmann_json Threads::Threads)
+if(UMF_FUZZ)
+  return()  # the fuzz build needs only the torch-free motion libraries
+endif()
 
 # The model (libtorch): text encoder, motion VAE, pyramid, P-Flow, S-Flow,
 # samplers, model files. Only these translation units include torch.

@@ -13,6 +13,7 @@ packages=(
   libglm-dev libassimp-dev assimp-testmodels
   libgtest-dev libgmock-dev
   nlohmann-json3-dev libcli11-dev libxxhash-dev
+  clang libclang-rt-14-dev
   wordnet-base
   blender
 )

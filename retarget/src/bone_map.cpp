@@ -10,6 +10,7 @@
 #include <glm/geometric.hpp>
 
 #include "umf/error.h"
+#include "umf/json_limits.h"
 
 namespace umf {
 namespace {
@@ -459,11 +460,13 @@ BoneMap bone_map_from_json(const nlohmann::json& j, const std::string& source) {
 }
 
 BoneMap bone_map_from_json(const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw DataError(path, "cannot open bone map file");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  check_json_nesting(text, path);
   nlohmann::json j;
   try {
-    in >> j;
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     throw DataError(path, std::string("not valid JSON: ") + e.what());
   }

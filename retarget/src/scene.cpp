@@ -135,7 +135,7 @@ Scene scene_from_json(const std::string& text, const std::string& where) {
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number such as 1e999
     throw DataError(where, "not valid JSON: " + without_tag(e));
   }
   Scene s;

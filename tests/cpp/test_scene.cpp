@@ -84,6 +84,18 @@ TEST(SceneJson, BadScenesNameTheProblem) {
   std::string nan_scene = good;
   nan_scene.replace(nan_scene.find("\"positions\":[[[") + 15, 1, "NaN,");
   expect_error(nan_scene, "not valid JSON");
+  // A number past double's range is the parser's out_of_range, not a parse
+  // error; found by fuzz_scene_json.
+  std::string huge = good;
+  huge.replace(huge.find("\"positions\":[[[") + 15, 3, "1e999");
+  expect_error(huge, "not valid JSON");
+  expect_error(std::string(1000, '[') + std::string(1000, ']'), "nests deeper than 64");
+  nlohmann::json slow = nlohmann::json::parse(good);
+  slow["fps"] = 0.5;
+  expect_error(slow.dump(), "fps must lie in 1-1000");
+  nlohmann::json far = nlohmann::json::parse(good);
+  far["agents"][0]["positions"][0][0][0] = 5000.0;
+  expect_error(far.dump(), "more than 1 km from the origin");
   // The JSON library's own tags ("[json.exception.parse_error.101]") stay out of the message.
   try {
     scene_from_json("{not json", "bad.json");

@@ -20,6 +20,7 @@ cmake --build build-fuzz -j "${UMF_JOBS:-$(nproc)}"
 seeds=build-fuzz/seeds
 build-fuzz/bin/fuzz_seeds "$seeds" >/dev/null
 status=0
+export LSAN_OPTIONS="suppressions=$PWD/tests/fuzz/lsan.supp:print_suppressions=0"
 for target in tensor_file npy bvh scene_json rig_json; do
   corpus=build-fuzz/corpus/$target findings=build-fuzz/findings/$target
   mkdir -p "$corpus" "$findings"
